@@ -1,0 +1,40 @@
+"""lcpfric: quasi-static frictional contact of elastic bodies as an LCP (Im & Kwak).
+
+A tour (runs as a doctest)::
+
+    >>> import numpy as np, lcpfric
+    >>> # one contact node, a spring of flexibility 1 pressed by a gap closure of 0.5
+    >>> prob = lcpfric.ContactProblem(B_nn=[[1.0]], B_nt=[[0.0]], B_tn=[[0.0]], B_tt=[[1.0]],
+    ...                               mu=0.3, beta=[-0.5], F_t=[0.1])
+    >>> sol = lcpfric.solve(prob.lcp())           # Lemke, the default backend
+    >>> sol.found, sol.status.value
+    (True, 'solved')
+    >>> f = prob.forces(sol)
+    >>> round(float(f.P[0]), 12), round(float(f.S_T[0]), 12)   # stick: S_T = -0.1
+    (0.5, -0.1)
+"""
+
+from .backends import available_backends, solve
+from .errors import BackendNotFound, InputError, LcpfricError, ModelError, SolveFailed
+from .lcp import LCP, Blocks, Residuals
+from .problem import ContactProblem, ContactState, Forces
+from .solution import Solution, Status
+
+__all__ = [
+    "LCP",
+    "Blocks",
+    "Residuals",
+    "ContactProblem",
+    "ContactState",
+    "Forces",
+    "Solution",
+    "Status",
+    "solve",
+    "available_backends",
+    "LcpfricError",
+    "InputError",
+    "ModelError",
+    "BackendNotFound",
+    "SolveFailed",
+]
+__version__ = "0.1.0"

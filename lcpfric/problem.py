@@ -1,0 +1,272 @@
+"""The structured 2D frictional contact problem and its LCP, eq. (43)–(44).
+
+Derivation (FORMULATION.md §2–3, paper eq. (18), (25), (28)–(36)). At each of k contact pairs
+the relative displacement *increments* over a load step are
+
+    D_n = β + B_nn P + B_nt S_T + F_n − A_n q          (normal gap after the step)
+    D_T =     B_tn P + B_tt S_T + F_t − A_t q          (tangential slip increment)
+
+with ``P``, ``S_T`` the total contact forces at the end of the step, ``B`` the condensed
+contact flexibility, ``F_n, F_t`` the relative displacements the external load increment
+produces at zero contact force (minus ``B·F_c`` of the forces already present), and ``q`` the
+rigid-body displacement increments of bodies held only by contact. Writing
+``S_T = T+ − μP`` (so ``T− = μP − S_T = 2μP − T+``), ``D_T = D_T+ − D_T−``, ``q = q+ − q−``
+and the global equilibrium ``A_nᵀP + A_tᵀS_T + HᵀF = 0`` as ``V± = ±(…) ≥ 0`` gives
+
+    w = [P, T+, D_T−, q+, q−],   z = [D_n, D_T+, T−, V+, V−],   z = M w + r
+
+    M = [ B_nn − B_nt μ    B_nt   0   −A_n   A_n ]
+        [ B_tn − B_tt μ    B_tt   I   −A_t   A_t ]
+        [ 2μ               −I     0    0     0   ]
+        [ A_nᵀ − A_tᵀ μ    A_tᵀ   0    0     0   ]
+        [−A_nᵀ + A_tᵀ μ   −A_tᵀ   0    0     0   ]
+
+    r = [β + F_n,  F_t,  0,  HᵀF,  −HᵀF]
+
+where ``μ = diag(mu)`` multiplies from the right (a column scaling: the coefficient of
+``P_j`` in row i is ``B_nn[i, j] − B_nt[i, j] μ_j``), which is what per-node friction
+requires.
+
+Load patterns (eq. (56)): the external load is ``F₀ + λ ΔF``; ``F_n, F_t, HF`` are the terms
+of ``F₀`` (the preload) and ``dF_n, dF_t, dHF`` those of ``ΔF``, so ``r(λ) = r₀ + λ g``
+exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError, ModelError
+from .lcp import LCP, Blocks, as_matrix, as_vector
+
+__all__ = ["ContactProblem", "ContactState", "Forces"]
+
+
+@dataclass(frozen=True)
+class Forces:
+    """Per-node quantities of a solution: totals ``P``, ``S_T``; increments ``D_n`` (the gap
+    after the step), ``D_T``; rigid-body increments ``q``; and the LCP pieces."""
+
+    P: np.ndarray
+    S_T: np.ndarray
+    D_n: np.ndarray
+    D_T: np.ndarray
+    q: np.ndarray
+    T_plus: np.ndarray
+    T_minus: np.ndarray
+    D_T_plus: np.ndarray
+    D_T_minus: np.ndarray
+
+
+@dataclass(frozen=True)
+class ContactState:
+    """The state at pseudo-time t: load factor, total contact forces, current gaps, the
+    accumulated slip and rigid-body displacement."""
+
+    load: float
+    P: np.ndarray
+    S_T: np.ndarray
+    gap: np.ndarray
+    slip: np.ndarray
+    q: np.ndarray
+
+
+def _opt_vector(name, value, n):
+    return np.zeros(n) if value is None else as_vector(name, value, n)
+
+
+@dataclass(frozen=True, eq=False)
+class ContactProblem:
+    """2D frictional contact of elastic bodies condensed on k contact pairs (eq. (43)–(44)).
+
+    Parameters (keyword)
+    --------------------
+    B_nn, B_nt, B_tn, B_tt : (k, k) arrays
+        Contact flexibility blocks (normal/tangential relative displacement per unit force).
+    mu : float or (k,) array
+        Friction coefficient per node, ≥ 0.
+    beta : (k,) array
+        Initial normal gaps (negative = initial interference).
+    F_n, F_t : (k,) arrays, optional
+        Load terms of the preload (zero by default).
+    A_n, A_t : (k, m) arrays, optional
+        Rigid-body maps: normal/tangential relative displacement per unit rigid-body unknown.
+    HF : (m,) array, optional
+        ``Hᵀ F_ext`` of the preload: the generalized external force on each rigid-body unknown.
+    dF_n, dF_t, dHF : optional
+        The same load terms per unit load factor λ.
+    """
+
+    B_nn: np.ndarray
+    B_nt: np.ndarray
+    B_tn: np.ndarray
+    B_tt: np.ndarray
+    mu: np.ndarray
+    beta: np.ndarray
+    F_n: np.ndarray | None = None
+    F_t: np.ndarray | None = None
+    A_n: np.ndarray | None = None
+    A_t: np.ndarray | None = None
+    HF: np.ndarray | None = None
+    dF_n: np.ndarray | None = None
+    dF_t: np.ndarray | None = None
+    dHF: np.ndarray | None = None
+    name: str = ""
+    meta: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self):
+        B_nn = as_matrix("B_nn", self.B_nn)
+        k = B_nn.shape[0]
+        if k == 0:
+            raise InputError("B_nn: empty contact set (k = 0)")
+        if B_nn.shape != (k, k):
+            raise InputError(f"B_nn: must be square, got shape {B_nn.shape}")
+        set_ = lambda n, v: object.__setattr__(self, n, v)  # noqa: E731
+        set_("B_nn", B_nn)
+        for nm in ("B_nt", "B_tn", "B_tt"):
+            set_(nm, as_matrix(nm, getattr(self, nm), (k, k)))
+        mu = as_vector("mu", self.mu, k)
+        if np.any(mu < 0):
+            raise InputError(f"mu: friction must be ≥ 0, got {mu.min():g} at node {mu.argmin()}")
+        set_("mu", mu)
+        set_("beta", as_vector("beta", self.beta, k))
+        for nm in ("F_n", "F_t", "dF_n", "dF_t"):
+            set_(nm, _opt_vector(nm, getattr(self, nm), k))
+        if (self.A_n is None) != (self.A_t is None):
+            raise InputError("A_n, A_t: give both rigid-body maps or neither")
+        if self.A_n is None:
+            m = 0
+            if self.HF is not None and np.size(self.HF) or self.dHF is not None and np.size(
+                self.dHF
+            ):
+                raise InputError("HF: given without rigid-body maps A_n, A_t")
+            set_("A_n", np.zeros((k, 0)))
+            set_("A_t", np.zeros((k, 0)))
+        else:
+            A_n = np.asarray(self.A_n, dtype=float)
+            m = A_n.shape[1] if A_n.ndim == 2 else -1
+            set_("A_n", as_matrix("A_n", A_n, (k, m) if m >= 0 else None))
+            set_("A_t", as_matrix("A_t", self.A_t, (k, m)))
+        for nm in ("HF", "dHF"):
+            set_(nm, _opt_vector(nm, getattr(self, nm), m))
+        if m:
+            A = np.vstack([self.A_n, self.A_t])
+            sv = np.linalg.svd(A, compute_uv=False)
+            if sv.size == 0 or sv[-1] <= 1e-12 * max(1.0, sv[0]):
+                _, _, vt = np.linalg.svd(A)
+                raise ModelError(
+                    "rigid-body unknowns: a rigid motion moves no contact node, so the body "
+                    f"is free to fly away along q = {np.round(vt[-1], 6).tolist()}"
+                )
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def k(self) -> int:
+        """Number of contact pairs."""
+        return self.B_nn.shape[0]
+
+    @property
+    def m(self) -> int:
+        """Number of rigid-body unknowns."""
+        return self.A_n.shape[1]
+
+    @property
+    def blocks(self) -> Blocks:
+        return Blocks(self.k, self.m)
+
+    @property
+    def B(self) -> np.ndarray:
+        """The full flexibility ``[[B_nn, B_nt], [B_tn, B_tt]]`` (2k × 2k)."""
+        return np.block([[self.B_nn, self.B_nt], [self.B_tn, self.B_tt]])
+
+    # ------------------------------------------------------------------ the LCP
+    def matrix(self) -> np.ndarray:
+        """``M`` of eq. (43)."""
+        k, m, mu = self.k, self.m, self.mu
+        I, Z = np.eye(k), np.zeros
+        A_n, A_t = self.A_n, self.A_t
+        top = [
+            [self.B_nn - self.B_nt * mu, self.B_nt, Z((k, k)), -A_n, A_n],
+            [self.B_tn - self.B_tt * mu, self.B_tt, I, -A_t, A_t],
+            [np.diag(2 * mu), -I, Z((k, k)), Z((k, m)), Z((k, m))],
+        ]
+        if m:
+            eq = A_n.T - A_t.T * mu
+            top += [
+                [eq, A_t.T, Z((m, k)), Z((m, m)), Z((m, m))],
+                [-eq, -A_t.T, Z((m, k)), Z((m, m)), Z((m, m))],
+            ]
+        return np.block(top)
+
+    def rhs(self, state: ContactState | None = None, load: float = 0.0) -> np.ndarray:
+        """``r`` of eq. (44) for the increment from ``state`` to load factor ``load``.
+
+        With no state: from the unloaded body (zero forces, gaps ``beta``) to the preload
+        plus ``load`` times the load pattern. With a state at load ``λ_t``: the gaps are the
+        state's, the load terms are ``(load − λ_t) dF``, and ``−B·F_c`` of the forces already
+        present is added, so that ``P``, ``S_T`` stay totals and ``D`` are increments.
+        """
+        if state is None:
+            rn = self.beta + self.F_n + load * self.dF_n
+            rt = self.F_t + load * self.dF_t
+        else:
+            dl = load - state.load
+            rn = state.gap - self.B_nn @ state.P - self.B_nt @ state.S_T + dl * self.dF_n
+            rt = -self.B_tn @ state.P - self.B_tt @ state.S_T + dl * self.dF_t
+        hf = self.HF + load * self.dHF
+        return np.concatenate([rn, rt, np.zeros(self.k), hf, -hf])
+
+    def load_direction(self) -> np.ndarray:
+        """``g = dr/dλ`` (eq. (56)): exact, the same for every state."""
+        return np.concatenate([self.dF_n, self.dF_t, np.zeros(self.k), self.dHF, -self.dHF])
+
+    def lcp(self, state: ContactState | None = None, load: float = 0.0) -> LCP:
+        """The LCP of eq. (43)–(44) (see :meth:`rhs` for ``state`` and ``load``)."""
+        return LCP(self.matrix(), self.rhs(state, load), blocks=self.blocks, problem=self,
+                   name=self.name)
+
+    # ------------------------------------------------------------------ results
+    def forces(self, solution) -> Forces:
+        """Per-node ``P, S_T, D_n, D_T, q`` of a :class:`~lcpfric.Solution` (or a pair
+        ``(w, z)``)."""
+        w, z = (solution.w, solution.z) if hasattr(solution, "w") else solution
+        b = self.blocks
+        P, Tp, DTm = (w[b.slice(i)] for i in range(3))
+        Dn, DTp, Tm = (z[b.slice(i)] for i in range(3))
+        q = w[b.slice(3)] - w[b.slice(4)]
+        return Forces(P=P, S_T=Tp - self.mu * P, D_n=Dn, D_T=DTp - DTm, q=q,
+                      T_plus=Tp, T_minus=Tm, D_T_plus=DTp, D_T_minus=DTm)
+
+    def initial_state(self) -> ContactState:
+        """The unloaded state: zero forces, gaps ``beta``, no slip, load 0 (no preload)."""
+        k = self.k
+        return ContactState(0.0, np.zeros(k), np.zeros(k), self.beta.copy(), np.zeros(k),
+                            np.zeros(self.m))
+
+    def advance(self, state: ContactState | None, solution, load: float) -> ContactState:
+        """The state after the increment ``solution`` solved, ending at ``load``."""
+        f = self.forces(solution)
+        prev = self.initial_state() if state is None else state
+        return ContactState(float(load), f.P.copy(), f.S_T.copy(), f.D_n.copy(),
+                            prev.slip + f.D_T, prev.q + f.q)
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def from_fc2d(cls, W, q, mu, *, name: str = "") -> ContactProblem:
+        """From a Siconos-style 2D friction problem ``u = W r + q``.
+
+        Contact i has ``(u_n, u_t) = u[2i:2i+2]`` and ``(r_n, r_t) = r[2i:2i+2]``, so
+        ``P = r_n``, ``S_T = r_t``, ``D_n = u_n``, ``D_T = u_t``; ``beta = q_n`` and
+        ``F_t = q_t``. Siconos' sliding rule (``r_t = −μ r_n sign(u_t)``) is ours.
+        """
+        W = as_matrix("W", W)
+        q = as_vector("q", q, W.shape[0])
+        if W.shape[0] != W.shape[1] or W.shape[0] % 2:
+            raise InputError(f"W: expected a square matrix of even size, got {W.shape}")
+        k = W.shape[0] // 2
+        return cls(
+            B_nn=W[0::2, 0::2], B_nt=W[0::2, 1::2], B_tn=W[1::2, 0::2], B_tt=W[1::2, 1::2],
+            mu=as_vector("mu", mu, k), beta=q[0::2], F_t=q[1::2], name=name,
+        )
