@@ -37,8 +37,9 @@ costs O(p²) and a few pivots, no factorization. If a warm start ends in a ray, 
 restarts cold (reported in ``extras["restarted_cold"]``).
 
 Native options: ``covering`` (the vector ``d``, default ones), ``check_every`` (25),
-``refactor_tol`` (1e-9), ``pivot_tol`` (1e-11, relative to the entering column's largest
-entry). ``max_iter`` defaults to ``max(1000, 50 n)`` pivots.
+``refactor_tol`` (1e-9), ``pivot_tol`` (1e-9, relative to the entering column's largest
+entry), ``artificial_leaves_on_tie`` (True; False reproduces the textbook-lexicographic-only
+choice, to show what the rule prevents). ``max_iter`` defaults to ``max(1000, 50 n)`` pivots.
 """
 
 from __future__ import annotations
@@ -174,8 +175,8 @@ class _Basis:
                 piv = beta[i]
                 rho = self.AX[i, :p] @ self.Kinv
                 G = np.empty((p + 1, p + 1))
-                G[:p, :p] = self.Kinv
-                G[:p, :p] += np.outer(aX / piv, rho)
+                np.multiply.outer(aX / piv, rho, out=G[:p, :p])
+                G[:p, :p] += self.Kinv
                 G[:p, p] = -aX / piv
                 G[p, :p] = -rho / piv
                 G[p, p] = 1.0 / piv
@@ -271,7 +272,7 @@ def _lexmin(rows: np.ndarray) -> int:
     return int(cand[0])
 
 
-def _choose_leaving(B: _Basis, aX, beta, first: bool, pivot_tol: float):
+def _choose_leaving(B: _Basis, aX, beta, first: bool, pivot_tol: float, art_rule: bool = True):
     """The ratio test. Returns (slot, row, theta) or None for a ray.
 
     ``first``: the artificial's entering step, where every basic value rises (α < 0) and
@@ -299,7 +300,7 @@ def _choose_leaving(B: _Basis, aX, beta, first: bool, pivot_tol: float):
         tied = cand[xc - theta * alpha[cand] <= _TIE * scale]
         sign = 1.0
         art = np.flatnonzero(B.xs[:p] == B.ART)
-        if art.size and art[0] in tied:  # the artificial leaves as soon as it ties
+        if art_rule and art.size and art[0] in tied:  # the artificial leaves on a tie
             return int(art[0]), -1, float(max(x[art[0]], 0.0) / alpha[art[0]])
     if tied.size > 1:
         pick = np.concatenate([tied[tied < p], tied[tied >= p]])
@@ -357,7 +358,8 @@ def _start_from(B: _Basis, basis, factor, rng) -> bool:
     return bool(np.all(np.isfinite(B.Kinv))) and B.drift(rng) < 1e-6
 
 
-def _run(lcp, *, cap_iter, d, check_every, refactor_tol, pivot_tol, basis, factor, rng, tol):
+def _run(lcp, *, cap_iter, d, check_every, refactor_tol, pivot_tol, basis, factor, rng, tol,
+         art_rule):
     n = lcp.n
     B = _Basis(lcp.M, lcp.r, n + 1)
     if basis is not None and not _start_from(B, basis, factor, rng):
@@ -378,7 +380,7 @@ def _run(lcp, *, cap_iter, d, check_every, refactor_tol, pivot_tol, basis, facto
     while it < cap_iter:
         a = B.column(var, is_w)
         aX, beta = B.direction(a)
-        choice = _choose_leaving(B, aX, beta, first, pivot_tol)
+        choice = _choose_leaving(B, aX, beta, first, pivot_tol, art_rule)
         if choice is None:
             return B, Status.RAY_TERMINATION, it, f"ray on entering {'w' if is_w else 'z'}[{var}]"
         slot, row, theta = choice
@@ -395,7 +397,10 @@ def _run(lcp, *, cap_iter, d, check_every, refactor_tol, pivot_tol, basis, facto
         var, is_w = leaving, not leaving_is_w  # the complement enters next
         if it % check_every == 0:
             if B.drift(rng) > refactor_tol:
-                B.refactor()
+                try:
+                    B.refactor()
+                except (np.linalg.LinAlgError, ValueError):
+                    return B, Status.NUMERICAL_ERROR, it, "basis became singular"
             else:
                 B.recompute_values()
     return B, Status.ITERATION_LIMIT, it, f"{it} pivots without a solution"
@@ -410,8 +415,9 @@ def solve(
     covering=None,
     check_every: int = 25,
     refactor_tol: float = 1e-9,
-    pivot_tol: float = 1e-11,
+    pivot_tol: float = 1e-9,
     seed: int = 0,
+    artificial_leaves_on_tie: bool = True,
 ) -> BackendResult:
     """Solve ``lcp`` by lexicographic Lemke (see the module docstring)."""
     t0 = time.perf_counter()
@@ -423,7 +429,7 @@ def solve(
     basis, factor = _warm_basis(lcp, warm_start)
     rng = np.random.default_rng(seed)
     opts = dict(cap_iter=cap_iter, d=d, check_every=check_every, refactor_tol=refactor_tol,
-                pivot_tol=pivot_tol, rng=rng, tol=tol)
+                pivot_tol=pivot_tol, rng=rng, tol=tol, art_rule=artificial_leaves_on_tie)
     B, status, it, msg = _run(lcp, basis=basis, factor=factor, **opts)
     extras = {"warm_start": basis is not None, "restarted_cold": False,
               "reused_factor": factor is not None}

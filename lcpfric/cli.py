@@ -1,0 +1,88 @@
+"""Command line: ``lcpfric backends``, ``lcpfric solve FILE``, ``lcpfric run SCENE``.
+
+Bad arguments exit with a one-line message and status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from .errors import LcpfricError
+
+__all__ = ["main"]
+
+
+def _backends(args) -> int:
+    from .backends import backend_info
+
+    for row in backend_info():
+        mark = "installed" if row["installed"] else f"pip install 'lcpfric[{row['extra']}]'"
+        print(f"{row['name']:24s} {mark:32s} {row['summary']}")
+    return 0
+
+
+def _solve(args) -> int:
+    import numpy as np
+
+    from . import solve
+    from .io import read_siconos
+
+    t0 = time.perf_counter()
+    obj = read_siconos(args.file)
+    lcp = obj if hasattr(obj, "M") else obj.lcp()
+    t_read = time.perf_counter() - t0
+    sol = solve(lcp, args.backend, tol=args.tol)
+    print(f"{args.file}: n = {lcp.n}" + (f", {obj.k} contacts" if hasattr(obj, "k") else "")
+          + f" (read in {t_read:.2f} s)")
+    print(sol.summary())
+    if hasattr(obj, "forces") and sol.found:
+        f = obj.forces(sol)
+        closed = f.P > args.tol * max(1.0, float(np.abs(f.P).max()))
+        slipping = closed & (np.abs(f.D_T) > args.tol * max(1.0, float(np.abs(f.D_T).max())))
+        print(f"contacts closed {int(closed.sum())}, slipping {int(slipping.sum())}, "
+              f"open {int((~closed).sum())}; total normal force {f.P.sum():.6g}")
+    return 0 if sol.found else 1
+
+
+def _run(args) -> int:
+    from . import scenes
+
+    return scenes.run_cli(args)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="lcpfric", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    sub.add_parser("backends", help="list backends and how to install the missing ones")
+    s = sub.add_parser("solve", help="solve a Siconos LCP or fc2d file and print the certificate")
+    s.add_argument("file")
+    s.add_argument("--backend", default="lemke")
+    s.add_argument("--tol", type=float, default=1e-10)
+    r = sub.add_parser("run", help="run a scene (see `lcpfric run --help`)")
+    r.add_argument("scene")
+    r.add_argument("--backend", default="lemke")
+    r.add_argument("--refine", type=int, default=1)
+    r.add_argument("--lambda1", type=float, default=None)
+    r.add_argument("--out", default=None)
+    r.add_argument("--find-reload-threshold", action="store_true")
+    return p
+
+
+def main(argv=None) -> int:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    handler = {"backends": _backends, "solve": _solve, "run": _run}[args.command]
+    try:
+        return handler(args)
+    except LcpfricError as exc:
+        print(f"lcpfric: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"lcpfric: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,143 @@
+"""The Lemke backend against independent references (enumeration, hand-solved cases)."""
+
+import numpy as np
+import pytest
+
+from brute import all_solutions
+from lcpfric import LCP, ContactProblem, Status, solve
+
+
+def spd(n, rng):
+    A = rng.standard_normal((n, n))
+    return A @ A.T + 0.1 * np.eye(n)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_positive_definite_matches_enumeration(seed):
+    """A positive-definite M has exactly one solution; Lemke must find it."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 9))
+    M, r = spd(n, rng), rng.standard_normal(n)
+    sols = all_solutions(M, r)
+    assert len(sols) == 1
+    s = solve(LCP(M, r))
+    assert s.found and s.status is Status.SOLVED
+    # enumeration solves the same final basis by an independent dense solve: agreement to
+    # a few ulps of cond(C)·‖r‖ (cond ≤ ~1e4 for these sizes) is 1e-10
+    np.testing.assert_allclose(s.w, sols[0], atol=1e-10)
+
+
+def friction(k, m, seed):
+    rng = np.random.default_rng(seed)
+    L = rng.standard_normal((2 * k, 2 * k))
+    B = L @ L.T / (2 * k) + 0.1 * np.eye(2 * k)
+    mu = rng.uniform(0, 1, k)
+    kw = dict(B_nn=B[:k, :k], B_nt=B[:k, k:], B_tn=B[k:, :k], B_tt=B[k:, k:], mu=mu,
+              beta=rng.uniform(-1, 0.3, k), F_t=rng.standard_normal(k))
+    if m:
+        A_n, A_t = rng.uniform(0.5, 1.5, (k, m)), 0.3 * rng.standard_normal((k, m))
+        P, S = rng.uniform(0, 1, k), rng.uniform(-1, 1, k) * mu * rng.uniform(0, 1, k)
+        kw.update(A_n=A_n, A_t=A_t, HF=-(A_n.T @ P + A_t.T @ S) * rng.uniform(0.5, 1.5))
+    return ContactProblem(**kw)
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_friction_lcp_found_iff_a_solution_exists(seed):
+    """On the degenerate LCPs of eq. (43) (with rigid-body rows for half the seeds), Lemke
+    reports found with a passing certificate, or a ray only where enumeration proves there
+    is no solution at all."""
+    k = 1 + seed % 4
+    m = seed % 3 if seed % 2 else 0
+    lcp = friction(k, m, seed).lcp()
+    s = solve(lcp)
+    sols = all_solutions(lcp.M, lcp.r)
+    if s.found:
+        assert s.residuals.natural <= 1e-10
+        assert s.basis is not None and s.basis.sum() <= lcp.n
+    else:
+        assert s.status is Status.RAY_TERMINATION
+        assert sols == [], "a ray was reported where a solution exists"
+
+
+def test_artificial_leaves_on_tie():
+    """z = M w + r with M = [[2, 2], [1, 0]], r = (−2, −1) has the solution w = (1, 0),
+    z = (0, 0) (check: 2·1 − 2 = 0, 1·1 − 1 = 0). After two pivots the artificial ties with
+    w₁ in the ratio test; letting w₁ leave instead runs on to a false ray (found by a search
+    over small integer LCPs)."""
+    lcp = LCP([[2.0, 2.0], [1.0, 0.0]], [-2.0, -1.0])
+    s = solve(lcp)
+    assert s.found
+    np.testing.assert_allclose(s.w, [1.0, 0.0], atol=1e-14)
+    wrong = solve(lcp, artificial_leaves_on_tie=False)
+    assert not wrong.found and wrong.status is Status.RAY_TERMINATION
+
+
+@pytest.mark.parametrize("n", [3, 5, 7])
+def test_murty_exponential_example(n):
+    """Murty's example (1988, ch. 6; Siconos' lcp_exp_murty): M lower triangular, 1 on the
+    diagonal and 2 below, r = −1. The unique solution is w = e₁ (z_i = 2·1 − 1 = 1 > 0 for
+    i > 1), and Lemke's method with d = 1 visits 2ⁿ bases on the way (our count includes
+    the first pivot, where the artificial enters): the classic exponential case."""
+    M = np.eye(n) + 2 * np.tril(np.ones((n, n)), -1)
+    s = solve(LCP(M, -np.ones(n)))
+    assert s.found
+    np.testing.assert_array_equal(s.w, np.eye(n)[0])
+    assert s.iterations == 2**n
+
+
+def test_trivial_and_ray():
+    s = solve(LCP(np.eye(3), [1.0, 0.0, 2.0]))
+    assert s.found and s.iterations == 0 and not s.w.any()
+    # z = −w − 1 < 0 for every w ≥ 0: infeasible, a ray
+    s = solve(LCP([[-1.0]], [-1.0]))
+    assert not s.found and s.status is Status.RAY_TERMINATION
+
+
+def test_iteration_limit_is_reported():
+    n = 6
+    M = np.eye(n) + 2 * np.tril(np.ones((n, n)), -1)
+    s = solve(LCP(M, -np.ones(n)), max_iter=3)
+    assert not s.found and s.status is Status.ITERATION_LIMIT and s.iterations == 3
+
+
+def test_warm_start_from_solution_and_basis():
+    p = friction(30, 0, 7)
+    lcp = p.lcp()
+    cold = solve(lcp)
+    assert cold.found and cold.iterations > 10
+    again = solve(lcp, warm_start=cold)
+    assert again.found and again.iterations == 0 and again.extras["reused_factor"]
+    np.testing.assert_allclose(again.w, cold.w, atol=1e-12)
+    # from the basis alone (a fresh factorization), on a slightly perturbed right-hand side
+    # (only the gap and load rows move; the T− rows of (44) stay 0)
+    r2 = lcp.r.copy()
+    r2[: 2 * p.k] += 1e-3 * np.random.default_rng(0).standard_normal(2 * p.k)
+    lcp2 = LCP(lcp.M, r2)
+    warm = solve(lcp2, warm_start=cold.basis)
+    ref = solve(lcp2)
+    assert ref.found and warm.found and warm.iterations < ref.iterations
+    assert not warm.extras["reused_factor"]  # M is the same but no factor was given
+
+
+def test_warm_start_from_a_bad_basis_still_solves():
+    p = friction(12, 1, 11)
+    lcp = p.lcp()
+    rng = np.random.default_rng(3)
+    s = solve(lcp, warm_start=rng.random(lcp.n) < 0.5)
+    ref = solve(lcp)
+    assert s.found == ref.found
+
+
+def test_degenerate_rigid_body_rows():
+    """A block held only by friction (one rigid-body unknown along t): the q+ and q− columns
+    are opposite and V± = 0 at the solution."""
+    k = 3
+    B = 0.5 * np.eye(2 * k) + 0.1
+    p = ContactProblem(B_nn=B[:k, :k], B_nt=0 * B[:k, k:], B_tn=0 * B[k:, :k], B_tt=B[k:, k:],
+                       mu=0.5, beta=[-1.0, -1.0, -1.0], A_n=np.zeros((k, 1)),
+                       A_t=np.ones((k, 1)), HF=[0.3])
+    s = solve(p.lcp())
+    assert s.found
+    f = p.forces(s)
+    # equilibrium of the block: Σ S_T + HF = 0 to round-off
+    assert abs(f.S_T.sum() + 0.3) < 1e-12
