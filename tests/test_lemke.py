@@ -141,3 +141,22 @@ def test_degenerate_rigid_body_rows():
     f = p.forces(s)
     # equilibrium of the block: Σ S_T + HF = 0 to round-off
     assert abs(f.S_T.sum() + 0.3) < 1e-12
+
+
+@pytest.mark.parametrize("s", [1e-5, 1e-3, 1e3])
+@pytest.mark.parametrize("seed", [1, 3, 5, 7])
+def test_physical_units(s, seed):
+    """Scaling every flexibility, gap and load term by s (B ~ 1/E in physical units) scales
+    the displacements by s and leaves the forces unchanged: the same contact problem. The
+    rigid-body and friction-cone entries of (43) stay O(1) meanwhile, which is what defeats
+    an unscaled pivoting method."""
+    base = friction(8, 1 + seed % 2, seed)
+    kw = {f: getattr(base, f) for f in ("B_nn", "B_nt", "B_tn", "B_tt", "beta", "F_n", "F_t")}
+    scaled = ContactProblem(**{f: s * v for f, v in kw.items()}, mu=base.mu, A_n=base.A_n,
+                            A_t=base.A_t, HF=base.HF)
+    a, b = solve(base.lcp()), solve(scaled.lcp())
+    assert a.found and b.found
+    fa, fb = base.forces(a), scaled.forces(b)
+    # forces are O(1) here; 1e-9 leaves room for the conditioning of the final basis
+    np.testing.assert_allclose(fb.P, fa.P, atol=1e-9)
+    np.testing.assert_allclose(fb.S_T, fa.S_T, atol=1e-9)

@@ -39,12 +39,19 @@ restarts cold (reported in ``extras["restarted_cold"]``).
 Native options: ``covering`` (the vector ``d``, default ones), ``check_every`` (25),
 ``refactor_tol`` (1e-9), ``pivot_tol`` (1e-9, relative to the entering column's largest
 entry), ``artificial_leaves_on_tie`` (True; False reproduces the textbook-lexicographic-only
-choice, to show what the rule prevents). ``max_iter`` defaults to ``max(1000, 50 n)`` pivots.
+choice, to show what the rule prevents), ``blas_threads`` (1: every pivot is a BLAS-2
+operation, memory-bound, and a multi-threaded BLAS only adds synchronisation — measured 4×
+slower on a busy 2-core machine; applied through threadpoolctl when it is installed and
+n ≥ 200; None leaves the BLAS alone), ``scale`` (True: solve the equilibrated LCP
+``D_z⁻¹ M D_w``, which has the same bases, see ``_equilibrate``; without it the LCP of (43) in physical units,
+flexibilities ~1/E beside the unit entries of the friction cone and rigid-body rows, fails). ``max_iter`` defaults
+to ``max(1000, 50 n)`` pivots.
 """
 
 from __future__ import annotations
 
 import time
+from contextlib import nullcontext
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,7 +62,14 @@ from ..errors import InputError
 from ..lcp import LCP
 from ..solution import BackendResult, Status
 
+try:  # optional: pin BLAS to one thread during the pivots (see ``blas_threads``)
+    from threadpoolctl import threadpool_limits
+except ImportError:  # pragma: no cover - depends on the environment
+    threadpool_limits = None
+
 __all__ = ["solve", "LemkeFactor"]
+
+_THREADS_FROM_N = 200  # below this size pinning costs more than it saves
 
 _TIE = 1e-12  # relative tolerance for ties in the ratio and lexicographic tests
 
@@ -71,7 +85,8 @@ class LemkeFactor:
     M: np.ndarray
     xs: np.ndarray
     rs: np.ndarray
-    Kinv: np.ndarray
+    Kinv: np.ndarray  # of the scaled system
+    scaled: _Scaled | None = None
 
 
 class _Basis:
@@ -312,6 +327,60 @@ def _choose_leaving(B: _Basis, aX, beta, first: bool, pivot_tol: float, art_rule
     return (t, -1, theta) if t < p else (-1, int(zrows[t - p]), theta)
 
 
+@dataclass(frozen=True, eq=False)
+class _Scaled:
+    """``z̃ = M̃ w̃ + r̃`` with ``M̃ = D_z⁻¹ M D_w``, ``r̃ = D_z⁻¹ r`` (``w = D_w w̃``,
+    ``z = D_z z̃``): positive diagonal scalings keep complementarity, so the scaled LCP has
+    the same bases and solutions."""
+
+    M: np.ndarray
+    r: np.ndarray
+    dw: np.ndarray
+    dz: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.r.shape[0]
+
+
+def _pow2(x: np.ndarray) -> np.ndarray:
+    return np.exp2(np.round(np.log2(x)))
+
+
+def _equilibrate(lcp: LCP, sweeps: int = 8) -> _Scaled:
+    """Scale ``w`` and ``z`` (powers of 2, so the scaling adds no rounding).
+
+    With the block layout of eq. (43), by physical dimension first: the displacement-like
+    variables (``D_T−, q±`` in ``w``; ``D_n, D_T+`` in ``z``) are divided by the flexibility
+    scale ``Ū`` (the mean diagonal of ``B_tt``), the force-like ones left alone, so that
+    ``B/Ū``, ``A``, ``2μ`` and ``I`` all become O(1). In physical units (``B ~ 1/E``) the
+    rigid-body and friction-cone entries otherwise dwarf the flexibilities in the same rows
+    and columns, and every pivot and tie tolerance sees the elastic coupling as noise. Then
+    Ruiz sweeps (Ruiz 2001) bring row and column maxima near 1 (all a plain LCP gets).
+    """
+    M, r, n = lcp.M, lcp.r, lcp.n
+    dw, dz = np.ones(n), np.ones(n)
+    b = lcp.blocks
+    if b is not None and b.k:
+        Btt = np.abs(np.diag(M[b.slice(1), b.slice(1)]))
+        U = float(Btt.mean()) if Btt.any() else float(np.abs(M[: 2 * b.k, : 2 * b.k]).max())
+        if U > 0:
+            U = float(_pow2(np.array(U)))
+            for blk in (2, 3, 4):
+                dw[b.slice(blk)] = U
+            for blk in (0, 1):
+                dz[b.slice(blk)] = U
+    A = np.abs(M)
+    for _ in range(sweeps):
+        rmax = (A * (dw[None, :] / dz[:, None])).max(axis=1)
+        rmax[rmax == 0] = 1.0
+        dz = dz * _pow2(np.sqrt(rmax))
+        cmax = (A * (dw[None, :] / dz[:, None])).max(axis=0)
+        cmax[cmax == 0] = 1.0
+        dw = dw / _pow2(np.sqrt(cmax))
+    return _Scaled(M * (dw[None, :] / dz[:, None]), r / dz, dw, dz)
+
+
 def _warm_basis(lcp: LCP, warm_start):
     """(basis bool array, factor or None) from a ``warm_start`` argument."""
     if warm_start is None:
@@ -418,6 +487,8 @@ def solve(
     pivot_tol: float = 1e-9,
     seed: int = 0,
     artificial_leaves_on_tie: bool = True,
+    blas_threads: int | None = 1,
+    scale: bool = True,
 ) -> BackendResult:
     """Solve ``lcp`` by lexicographic Lemke (see the module docstring)."""
     t0 = time.perf_counter()
@@ -428,8 +499,24 @@ def solve(
         raise InputError(f"covering: expected {n} positive finite entries")
     basis, factor = _warm_basis(lcp, warm_start)
     rng = np.random.default_rng(seed)
+    if factor is not None and factor.scaled is not None:
+        sc = _Scaled(factor.scaled.M, lcp.r / factor.scaled.dz, factor.scaled.dw,
+                     factor.scaled.dz)
+    elif scale:
+        sc = _equilibrate(lcp)
+    else:
+        sc = _Scaled(lcp.M, lcp.r, np.ones(n), np.ones(n))
+    d = d / sc.dz
     opts = dict(cap_iter=cap_iter, d=d, check_every=check_every, refactor_tol=refactor_tol,
                 pivot_tol=pivot_tol, rng=rng, tol=tol, art_rule=artificial_leaves_on_tie)
+    pin = threadpool_limits is not None and blas_threads and n >= _THREADS_FROM_N
+    opts["d"] = d
+    with threadpool_limits(blas_threads, user_api="blas") if pin else nullcontext():
+        B, status, it, msg, extras = _solve_pinned(sc, basis, factor, opts)
+    return _result(lcp, sc, B, status, it, msg, extras, t0)
+
+
+def _solve_pinned(lcp, basis, factor, opts):
     B, status, it, msg = _run(lcp, basis=basis, factor=factor, **opts)
     extras = {"warm_start": basis is not None, "restarted_cold": False,
               "reused_factor": factor is not None}
@@ -437,7 +524,11 @@ def solve(
         extras.update(restarted_cold=True, warm_status=status.value, warm_pivots=it)
         B, status, it2, msg = _run(lcp, basis=None, factor=None, **opts)
         it += it2
-    w = B.w()
+    return B, status, it, msg, extras
+
+
+def _result(lcp, sc, B, status, it, msg, extras, t0):
+    w = sc.dw * B.w()
     if status is Status.SOLVED:
         w = np.maximum(w, 0.0)  # basic values are ≥ 0 up to round-off
     else:
@@ -445,7 +536,8 @@ def solve(
     p = B.p
     fac = None
     if status is Status.SOLVED:
-        fac = LemkeFactor(lcp.M, B.xs[:p].copy(), B.rs[:p].copy(), B.Kinv.copy())
+        fac = LemkeFactor(lcp.M, B.xs[:p].copy(), B.rs[:p].copy(), B.Kinv.copy(),
+                          _Scaled(sc.M, sc.r, sc.dw, sc.dz))
     return BackendResult(
         w=w, status=status, z=None, iterations=it, solve_time=time.perf_counter() - t0,
         basis=B.basis() if status is Status.SOLVED else None, extras=extras, message=msg,
