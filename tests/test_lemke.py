@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-
 from brute import all_solutions
+
 from lcpfric import LCP, ContactProblem, Status, solve
 
 

@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-
 from brute import all_solutions
+
 from lcpfric import Status, solve
 from lcpfric.io import data_dir, read_siconos
 
