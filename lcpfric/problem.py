@@ -94,7 +94,9 @@ class ContactProblem:
     A_n, A_t : (k, m) arrays, optional
         Rigid-body maps: normal/tangential relative displacement per unit rigid-body unknown.
     HF : (m,) array, optional
-        ``Hᵀ F_ext`` of the preload: the generalized external force on each rigid-body unknown.
+        ``Hᵀ F_ext`` of the preload, defined so that ``A_nᵀP + A_tᵀS_T + HF = 0`` is each
+        free body's equilibrium (eq. (35)–(36)); with ``q`` the rigid displacement (contact
+        forces doing work ``−Aᵀ F_c · q``), ``HF`` is minus the generalized external force.
     dF_n, dF_t, dHF : optional
         The same load terms per unit load factor λ.
     """

@@ -1,0 +1,151 @@
+"""Static condensation of a body onto its potential contact nodes, eq. (16)–(18).
+
+With the constrained components removed (supports and, for a body with rigid-body unknowns,
+the statically determinate restraint of :meth:`Body.restraint`), the remaining dofs split
+into the contact dofs ``c`` (both components of every potential contact node that are not
+constrained) and the internal dofs ``i``. Then (eq. (16)–(18))
+
+    K̂ = K_cc − K_ci K_ii⁻¹ K_ic,      B = K̂⁻¹,
+    u_c = B F_c + T F_ext,            T F_ext = B (F_ext,c − K_ci K_ii⁻¹ F_ext,i),
+
+``u_c`` being the displacement relative to the carrier (the total is ``u_c + α_c q``, eq.
+(22)). Loads on constrained components go to the carrier; they enter only through the
+generalized forces ``αᵀ F_ext`` (eq. (19)).
+
+How ``K̂`` is computed: one sparse LU factorization (SuperLU, ``scipy.sparse.linalg.splu``)
+of the free stiffness ordered with the internal dofs first (in a minimum-degree order of the
+internal nodes' graph) and the contact dofs last, with diagonal pivoting (the matrix is
+symmetric positive definite). Gaussian elimination of the internal dofs then leaves
+exactly the Schur complement in the trailing block, ``K̂ = L_cc U_cc``. This avoids the
+``2 n_c`` triangular solves of ``K_ii⁻¹ K_ic`` (slow in SuperLU's unblocked solve). The same
+factor gives ``T F_ext`` and the whole displacement field by one solve each.
+A constrained contact component has zero flexibility: its rows and columns of ``B`` are 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..errors import ModelError
+from .body import Body
+
+__all__ = ["Condensed", "condense"]
+
+
+@dataclass(frozen=True, eq=False)
+class Condensed:
+    """One body condensed on its contact nodes (eq. (17)–(18)).
+
+    Attributes
+    ----------
+    body : Body
+    nodes : (nc,) contact node indices
+    B : (2nc, 2nc) flexibility ``K̂⁻¹`` on the dofs ``[u_x, u_y]`` of each node in turn
+    K_hat : the condensed stiffness on the free contact dofs
+    alpha_c : (2nc, m) rigid field at the contact dofs; ``alpha`` : (ndof, m) everywhere
+    constrained : dofs attached to the carrier
+    """
+
+    body: Body
+    nodes: np.ndarray
+    B: np.ndarray
+    K_hat: np.ndarray
+    alpha: np.ndarray
+    alpha_c: np.ndarray
+    constrained: np.ndarray
+    _order: np.ndarray  # free dofs, internal first, contact (free components) last
+    _cmask: np.ndarray  # which of the 2nc contact components are free
+    _lu: object
+
+    def _solve(self, f: np.ndarray, f_contact: np.ndarray | None = None) -> np.ndarray:
+        b = np.array(f[self._order], dtype=float)
+        if f_contact is not None and self._cmask.any():
+            b[b.size - np.count_nonzero(self._cmask):] += f_contact[self._cmask]
+        return self._lu.solve(b) if b.size else b
+
+    def response(self, f: np.ndarray) -> np.ndarray:
+        """``T F_ext`` (eq. (18)): contact-node displacements (2nc) due to load ``f`` alone."""
+        out = np.zeros(self._cmask.size)
+        nc = np.count_nonzero(self._cmask)
+        if nc:
+            out[self._cmask] = self._solve(f)[-nc:]
+        return out
+
+    def generalized(self, f: np.ndarray, g: np.ndarray | None = None) -> np.ndarray:
+        """``αᵀ F_ext + g``: the external work per unit rigid motion (eq. (19))."""
+        out = self.alpha.T @ f
+        return out if g is None else out + g
+
+    def displacement(self, f: np.ndarray, f_contact: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """The whole displacement field under load ``f``, contact forces ``f_contact`` (2nc,
+        on this body) and rigid motion ``q``: ``u_def + α q``."""
+        u = np.zeros(self.body.ndof)
+        u[self._order] = self._solve(f, f_contact)
+        return u + self.alpha @ np.asarray(q, float)
+
+
+def _node_order(body: Body, dofs: np.ndarray) -> np.ndarray:
+    """``dofs`` reordered node by node in a minimum-degree order of their nodes' graph."""
+    if dofs.size == 0:
+        return dofs
+    nd = body.basis.nodal_dofs
+    node_of = np.empty(body.ndof, int)
+    comp_of = np.empty(body.ndof, int)
+    for c in range(nd.shape[0]):
+        node_of[nd[c]] = np.arange(nd.shape[1])
+        comp_of[nd[c]] = c
+    nodes = np.unique(node_of[dofs])
+    G = abs(body.K[nd[0][nodes]][:, nd[0][nodes]]).tocsr()
+    G.data[:] = -1.0
+    G.setdiag(0.0)
+    G.eliminate_zeros()
+    G = (G + sp.diags(1.0 - np.asarray(G.sum(axis=1)).ravel())).tocsc()  # SPD, same graph
+    perm = spla.splu(G, permc_spec="MMD_AT_PLUS_A", options=dict(SymmetricMode=True)).perm_c
+    rank = np.empty(body.mesh.p.shape[1], int)
+    rank[nodes] = perm
+    return dofs[np.lexsort((comp_of[dofs], rank[node_of[dofs]]))]
+
+
+def condense(body: Body, nodes) -> Condensed:
+    """Condense ``body`` onto the contact ``nodes`` (one sparse LU factorization)."""
+    nodes = np.unique(np.asarray(nodes, int))
+    D, alpha = body.restraint(avoid=nodes)
+    free = np.ones(body.ndof, bool)
+    free[D] = False
+    cd = body.node_dofs(nodes).ravel() if nodes.size else np.zeros(0, int)
+    cmask = free[cd]
+    c = cd[cmask]
+    inner = free.copy()
+    inner[cd] = False
+    order = np.concatenate([_node_order(body, np.flatnonzero(inner)), c])
+    K = body.K[order][:, order].tocsc()
+    n, nc = order.size, c.size
+    try:
+        lu = spla.splu(K, permc_spec="NATURAL", diag_pivot_thresh=0.0,
+                       options=dict(SymmetricMode=True)) if n else None
+    except RuntimeError as exc:
+        raise ModelError(f"body {body.name!r}: singular stiffness ({exc}); a mechanism or a "
+                         "body free to move?") from None
+    if lu is not None and not np.array_equal(lu.perm_r, np.arange(n)):
+        raise ModelError(f"body {body.name!r}: stiffness not positive definite (pivoting)")
+    if nc:
+        L, U = lu.L[:, n - nc:].tocsr()[n - nc:], lu.U[:, n - nc:].tocsr()[n - nc:]
+        K_hat = L.toarray() @ U.toarray()  # the Schur complement left by the elimination
+        K_hat = 0.5 * (K_hat + K_hat.T)
+        try:
+            B_free = sla.cho_solve(sla.cho_factor(K_hat), np.eye(nc))
+        except np.linalg.LinAlgError:
+            raise ModelError(f"body {body.name!r}: condensed stiffness is singular (a "
+                             "mechanism through the contact nodes?)") from None
+        B_free = 0.5 * (B_free + B_free.T)
+    else:
+        K_hat = B_free = np.zeros((0, 0))
+    B = np.zeros((cd.size, cd.size))
+    B[np.ix_(cmask, cmask)] = B_free
+    return Condensed(body=body, nodes=nodes, B=B, K_hat=K_hat, alpha=alpha,
+                     alpha_c=alpha[cd], constrained=D, _order=order, _cmask=cmask, _lu=lu)

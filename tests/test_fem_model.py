@@ -1,0 +1,152 @@
+"""Several bodies and regions, load patterns, field recovery and VTU export."""
+
+import dataclasses
+
+import meshio
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+import lcpfric
+from lcpfric.errors import InputError
+from lcpfric.fem import (
+    Body,
+    ContactModel,
+    ContactPair,
+    LoadPattern,
+    NodalForce,
+    Pressure,
+    RigidForce,
+    Support,
+    Traction,
+    block,
+    export_vtu,
+    graded,
+    recover,
+)
+
+R = np.concatenate([np.linspace(1.0, 1.6, 7), 1.6 + graded(1.4, 0.12, 1.3)[1:]])
+
+
+def stack():
+    """Three axisymmetric rings stacked on the axis z (a seat, a cotter and a retainer, as in
+    the paper's Example 2): the seat is held at its base, the other two only by contact, each
+    with its axial rigid-body unknown."""
+    seat = Body("seat", block(R, np.linspace(-1.0, 0.0, 6)), 1.0, 0.3, kind="axisymmetric",
+                supports=[Support("bottom", "z")])
+    cotter = Body("cotter", block(R, np.linspace(0.0, 0.6, 5)), 2.0, 0.25,
+                  kind="axisymmetric", rigid=("z",))
+    retainer = Body("retainer", block(R, np.linspace(0.6, 1.5, 6)), 0.7, 0.33,
+                    kind="axisymmetric", rigid=("z",))
+    pairs = [ContactPair("cotter", "bottom", "seat", "top", 0.3, name="1"),
+             ContactPair("retainer", "bottom", "cotter", "top", 0.2, name="2")]
+    return ContactModel([seat, cotter, retainer], pairs)
+
+
+LOADS = [Pressure("retainer", "top", 0.05), Traction("retainer", "right", (0.01, -0.02)),
+         Pressure("cotter", "right", 0.03), NodalForce("seat", (3,), (0.0, 0.1))]
+
+
+def _glued(model, loads):
+    """All bodies glued node to node on every region (targets numbered first) and solved."""
+    names = list(model.bodies)
+    glob, n = {}, 0
+    for nm in names:
+        b = model.bodies[nm]
+        g = np.full(b.ndof, -1)
+        for r in model.regions:
+            if r.pair.contactor == nm:
+                g[b.node_dofs(r.a).ravel()] = glob[r.pair.target][
+                    model.bodies[r.pair.target].node_dofs(r.b).ravel()]
+        rest = np.flatnonzero(g < 0)
+        g[rest] = n + np.arange(rest.size)
+        n += rest.size
+        glob[nm] = g
+    K, f, fixed = sp.csr_matrix((n, n)), np.zeros(n), []
+    for nm in names:
+        b, g = model.bodies[nm], glob[nm]
+        P = sp.csr_matrix((np.ones(b.ndof), (np.arange(b.ndof), g)), (b.ndof, n))
+        K = K + P.T @ b.K @ P
+        np.add.at(f, g, b.load_vector(loads)[0])
+        fixed += list(g[b.supported_dofs()])
+    free = np.setdiff1d(np.arange(n), fixed)
+    u = np.zeros(n)
+    u[free] = spla.spsolve(K[free][:, free].tocsc(), f[free])
+    return {nm: u[glob[nm]] for nm in names}
+
+
+def test_three_bodies_two_regions_bonded_match_full_solve():
+    model = stack()
+    prob = model.problem(preload=LOADS)
+    assert (prob.k, prob.m) == (R.size * 2, 2)
+    A = np.vstack([prob.A_n, prob.A_t])
+    KKT = np.block([[prob.B, -A], [A.T, np.zeros((2, 2))]])
+    x = np.linalg.solve(KKT, -np.concatenate([prob.beta + prob.F_n, prob.F_t, prob.HF]))
+    Lam, q = x[:2 * prob.k], x[2 * prob.k:]
+    ref = _glued(model, LOADS)
+    for nm, c in model.condensed.items():
+        f = model.bodies[nm].load_vector(LOADS)[0]
+        sl = model.rigid_slices.get(nm)
+        u = c.displacement(f, model.J[nm] @ Lam, q[sl] if sl else np.zeros(0))
+        # condensed and glued solves of the same linear system: round-off only
+        assert np.abs(u - ref[nm]).max() < 1e-10 * np.abs(ref[nm]).max(), nm
+    # the axial rigid unknowns are the axial displacements of the constrained nodes
+    for nm in ("cotter", "retainer"):
+        d = model.condensed[nm].constrained
+        assert np.allclose(ref[nm][d], q[model.rigid_slices[nm]], rtol=1e-10)
+
+
+def test_scaled_patterns_combine_linearly():
+    model = stack()
+    p1 = LoadPattern([RigidForce("retainer", "z", -1e-3)], scale=2.0, name="d")
+    p2 = LoadPattern([Pressure("cotter", "right", 0.01), NodalForce("seat", (2,), (0, 1e-3))],
+                     scale=-0.5, name="e")
+    prob = model.problem(preload=LOADS, scaled=[p1, p2])
+    alone = {p.name: model.problem(preload=dataclasses.replace(p, scale=1.0)) for p in (p1, p2)}
+    for fld, pf in (("dF_n", "F_n"), ("dF_t", "F_t"), ("dHF", "HF")):
+        want = 2.0 * getattr(alone["d"], pf) - 0.5 * getattr(alone["e"], pf)
+        assert np.allclose(getattr(prob, fld), want, rtol=1e-12, atol=1e-18), fld
+        assert np.allclose(prob.meta["patterns"]["e"][fld], getattr(alone["e"], pf), rtol=1e-12)
+    # r(λ) = r₀ + λ g exactly: the same as a preload that includes λ times the patterns
+    lam = 0.7
+    direct = model.problem(preload=[LoadPattern(LOADS), dataclasses.replace(p1, scale=2 * lam),
+                                    dataclasses.replace(p2, scale=-0.5 * lam)])
+    assert np.allclose(prob.rhs(None, lam), direct.rhs(None, 0.0), rtol=1e-12, atol=1e-18)
+    with pytest.raises(InputError, match="unknown bodies"):
+        model.problem(preload=[Pressure("valve", "top", 1.0)])
+
+
+def test_tributary_measure():
+    model = stack()
+    r = model.regions[0]
+    ring = np.pi * (R[-1] ** 2 - R[0] ** 2)  # ∫ 2πr dr over the contact face
+    assert np.isclose(r.measure.sum(), ring, rtol=1e-12)
+
+
+def test_recovered_fields_and_vtu(tmp_path):
+    model = stack()
+    prob = model.problem(preload=LOADS, scaled=LoadPattern([RigidForce("retainer", "z", -0.01)]))
+    sol = lcpfric.solve(prob.lcp(None, 1.0), backend="lemke")
+    assert sol.found
+    st = prob.advance(None, sol, 1.0)
+    fields = recover(prob, st)
+    f = prob.forces(sol)
+    n1 = model.regions[0].a.size
+    assert np.count_nonzero(f.P[:n1] > 0) > 3 and np.count_nonzero(f.P[n1:] > 0) > 3
+    s = 0
+    for reg in model.regions:  # the recovered displacements reproduce the LCP's gaps D_n
+        ua = fields.bodies[reg.pair.contactor].u[reg.a]
+        ub = fields.bodies[reg.pair.target].u[reg.b]
+        gap = reg.beta + np.einsum("ij,ij->i", reg.n, ub - ua)
+        slip = np.einsum("ij,ij->i", reg.t, ua - ub)
+        sl = slice(s, s + reg.a.size)
+        scale = np.abs(ua).max()
+        assert np.allclose(gap, f.D_n[sl], atol=1e-9 * scale)
+        assert np.allclose(slip, f.D_T[sl], atol=1e-9 * scale)  # from zero: D_T is the total
+        s += reg.a.size
+    assert {"xx", "yy", "xy", "tt"} <= set(fields.bodies["seat"].stress)
+    files = export_vtu(prob, fields, str(tmp_path / "stack"))
+    back = meshio.read(files[1])
+    assert np.allclose(back.point_data["u"][:, :2], fields.bodies["cotter"].u)
+    assert back.cells_dict["quad"].shape == (model.bodies["cotter"].mesh.t.shape[1], 4)
