@@ -65,10 +65,10 @@ def test_artificial_leaves_on_tie():
     w₁ in the ratio test; letting w₁ leave instead runs on to a false ray (found by a search
     over small integer LCPs)."""
     lcp = LCP([[2.0, 2.0], [1.0, 0.0]], [-2.0, -1.0])
-    s = solve(lcp)
+    s = solve(lcp, crash_start=False)
     assert s.found
     np.testing.assert_allclose(s.w, [1.0, 0.0], atol=1e-14)
-    wrong = solve(lcp, artificial_leaves_on_tie=False)
+    wrong = solve(lcp, artificial_leaves_on_tie=False, crash_start=False)
     assert not wrong.found and wrong.status is Status.RAY_TERMINATION
 
 
@@ -79,10 +79,13 @@ def test_murty_exponential_example(n):
     i > 1), and Lemke's method with d = 1 visits 2ⁿ bases on the way (our count includes
     the first pivot, where the artificial enters): the classic exponential case."""
     M = np.eye(n) + 2 * np.tril(np.ones((n, n)), -1)
-    s = solve(LCP(M, -np.ones(n)))
+    s = solve(LCP(M, -np.ones(n)), crash_start=False)
     assert s.found
     np.testing.assert_array_equal(s.w, np.eye(n)[0])
     assert s.iterations == 2**n
+    # the crash start (block pivoting from {i : r_i < 0}) leaves Lemke a few pivots at most
+    fast = solve(LCP(M, -np.ones(n)))
+    assert fast.found and fast.iterations <= n
 
 
 def test_trivial_and_ray():
@@ -96,7 +99,7 @@ def test_trivial_and_ray():
 def test_iteration_limit_is_reported():
     n = 6
     M = np.eye(n) + 2 * np.tril(np.ones((n, n)), -1)
-    s = solve(LCP(M, -np.ones(n)), max_iter=3)
+    s = solve(LCP(M, -np.ones(n)), max_iter=3, crash_start=False)
     assert not s.found and s.status is Status.ITERATION_LIMIT and s.iterations == 3
 
 

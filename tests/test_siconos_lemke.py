@@ -17,7 +17,7 @@ NO_SOLUTION = {"lcp_Pang_isolated_sol_perturbed"}  # enumeration finds no soluti
 LEMKE_LIMIT = {
     # bimatrix game (CPS 2009, ex. 4.4.23): M has a zero diagonal, so whichever row the
     # artificial enters on, the complement's column cannot block that row and w0 stays
-    # fixed: a ray at the first pivot for any covering vector (Lemke–Howson is the method)
+    # fixed: from w = 0, a ray at the first pivot for any covering vector
     "lcp_CPS_3",
 }
 LCP_FILES = sorted(p.stem for p in (DATA / "lcp").glob("*.dat")) if DATA.is_dir() else []
@@ -36,9 +36,11 @@ def test_siconos_lcp(name):
     if name in NO_SOLUTION:
         assert sols == [] and not s.found and s.status is Status.RAY_TERMINATION
     elif name in LEMKE_LIMIT:
-        assert sols and not s.found and s.status is Status.RAY_TERMINATION
-        assert s.iterations == 1
-        assert np.all(np.diag(lcp.M) == 0)
+        # Lemke from w = 0 fails at once; the crash start (block pivoting) finds a solution
+        plain = solve(lcp, crash_start=False)
+        assert sols and not plain.found and plain.status is Status.RAY_TERMINATION
+        assert plain.iterations == 1 and np.all(np.diag(lcp.M) == 0)
+        assert s.found and any(np.allclose(s.w, x, atol=1e-9) for x in sols)
     else:
         # Siconos' own tests pass at 1e-6 on this residual; ours is certified at 1e-10
         assert s.found and s.residuals.natural <= 1e-10

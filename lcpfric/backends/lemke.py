@@ -40,6 +40,11 @@ pivot); otherwise Lemke starts from it with covering vector ``d = C·1``. A ``So
 this backend carries ``K⁻¹`` of its final basis in ``Solution.factor``; for an LCP with the
 same ``M`` the warm start costs O(p²) and a few pivots, no factorization.
 
+Crash start (``crash_start=True``). Without a warm start, a few block principal pivots
+(:mod:`lcpfric.backends._crash`, one LU of the basic block each) guess a starting basis; Lemke
+then pivots from it (often not at all). ``extras["crash"]`` says how it went. With
+``crash_start=False`` the method is Lemke's from ``w = 0``, pivot for pivot.
+
 Native options: ``covering`` (``d``, default ones), ``check_every`` (25), ``refactor_tol``
 (1e-9), ``pivot_tol`` (1e-9: the smallest entry of the entering column, in the scaled
 problem's units, that may block), ``artificial_leaves_on_tie`` (True; False shows what the
@@ -60,6 +65,7 @@ import numpy as np
 from ..errors import InputError
 from ..lcp import LCP
 from ..solution import BackendResult, Status
+from ._crash import crash
 from ._pivoting import _run
 from ._scaling import _crash_basis, _equilibrate, _free_rigid_body, _Scaled
 
@@ -121,6 +127,7 @@ def solve(
     blas_threads: int | None = 1,
     scale: bool = True,
     mixed: bool = True,
+    crash_start: bool = True,
 ) -> BackendResult:
     """Solve ``lcp`` by lexicographic Lemke (see the module docstring)."""
     t0 = time.perf_counter()
@@ -135,33 +142,38 @@ def solve(
                 pivot_tol=pivot_tol, rng=rng, tol=tol, art_rule=artificial_leaves_on_tie)
     pin = threadpool_limits is not None and blas_threads and n >= _THREADS_FROM_N
     with threadpool_limits(blas_threads, user_api="blas") if pin else nullcontext():
-        sc, B, status, it, msg, extras = _attempts(lcp, basis, factor, d, scale, mixed, opts)
+        sc, B, status, it, msg, extras = _attempts(lcp, basis, factor, d, scale, mixed,
+                                                   crash_start, opts)
     return _result(lcp, sc, B, status, it, msg, extras, t0)
 
 
-def _systems(lcp: LCP, basis, factor, scale: bool, mixed: bool):
-    """The (scaled system, starting basis, factor) to try in turn: the mixed LCP with ``q``
-    free from the given basis, then from a crash basis; then the LCP as written, cold."""
+def _systems(lcp: LCP, basis, factor, scale: bool, mixed: bool, use_crash: bool, extras):
+    """(label, scaled system, starting basis, factor) to try in turn: the mixed LCP with
+    ``q`` free from the given basis, else from a crash basis; then the LCP as written, cold."""
     n, blocks = lcp.n, lcp.blocks
     if factor is not None and factor.scaled is not None:
         fs = factor.scaled
         keep = fs.keep if fs.keep is not None else slice(None)
-        yield _Scaled(fs.M, lcp.r[keep] / fs.dz, fs.dw, fs.dz, fs.keep, fs.free), \
-            _reduce(basis, fs, blocks), factor
-        factor = None
+        yield "factor", _Scaled(fs.M, lcp.r[keep] / fs.dz, fs.dw, fs.dz, fs.keep, fs.free), \
+            _reduce(basis, fs, blocks), factor, None
     full = _equilibrate(lcp) if scale else _Scaled(lcp.M, lcp.r, np.ones(n), np.ones(n))
-    if mixed and blocks is not None and blocks.m:
-        red = _free_rigid_body(full, blocks)
-        tried = []
-        for b in (_reduce(basis, red, blocks), _crash_basis(red, blocks)):
-            if b is not None and not any(np.array_equal(b, t) for t in tried):
-                tried.append(b)
-                yield red, b, None
-        yield full, None, None
-    else:
-        if basis is not None:
-            yield full, basis, None
-        yield full, None, None
+    system = _free_rigid_body(full, blocks) if mixed and blocks is not None and blocks.m \
+        else full
+    starts = [("basis", _reduce(basis, system, blocks), None)]
+    if basis is None and use_crash:
+        b, its, bad = crash(system, blocks)
+        extras["crash"] = dict(iterations=its, solved=bad == 0, infeasible=bad)
+        if b is not None and bad <= max(8, n // 20):
+            # a near miss: Lemke from it, on a pivot budget (a far one costs more than cold)
+            starts.append(("crash", b, 20 + 4 * bad))
+    if system is not full:
+        starts.append(("qr-crash", _crash_basis(system, blocks), None))
+    tried = []
+    for label, b, budget in starts:
+        if b is not None and not any(np.array_equal(b, t) for t in tried):
+            tried.append(b)
+            yield label, system, b, None, budget
+    yield "cold", full, None, None, None
 
 
 def _reduce(basis, sc: _Scaled, blocks):
@@ -174,16 +186,17 @@ def _reduce(basis, sc: _Scaled, blocks):
     return b if b[q].all() else None
 
 
-def _attempts(lcp, basis, factor, d, scale, mixed, opts):
+def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts):
     extras = {"warm_start": basis is not None, "reused_factor": False, "attempts": []}
     it_total = 0
-    for sc, b, fac in _systems(lcp, basis, factor, scale, mixed):
+    for label, sc, b, fac, budget in _systems(lcp, basis, factor, scale, mixed, use_crash,
+                                              extras):
         dd = (d if sc.keep is None else d[sc.keep]) / sc.dz
-        B, status, it, msg = _run(sc, basis=b, factor=fac, d=dd, **opts)
+        o = opts if budget is None else {**opts, "cap_iter": min(opts["cap_iter"], budget)}
+        B, status, it, msg = _run(sc, basis=b, factor=fac, d=dd, **o)
         it_total += it
-        extras["attempts"].append(
-            dict(system="mixed" if sc.keep is not None else "lcp",
-                 start="cold" if b is None else "basis", status=status.value, pivots=it))
+        extras["attempts"].append(dict(start=label, mixed=sc.keep is not None,
+                                       status=status.value, pivots=it))
         if status is Status.SOLVED:
             extras["reused_factor"] = fac is not None
             break
