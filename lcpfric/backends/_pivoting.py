@@ -8,6 +8,8 @@ updated in O(p²) per pivot by one of four formulas.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import scipy.linalg as sla
 from scipy.linalg.blas import dger
@@ -46,7 +48,12 @@ class _Basis:
 
     def refactor(self) -> None:
         p = self.p
-        self.Kinv = sla.inv(self.K(), check_finite=False) if p else np.zeros((0, 0))
+        if not p:
+            self.Kinv = np.zeros((0, 0))
+        else:
+            with warnings.catch_warnings():  # an ill-conditioned basis counts as singular
+                warnings.simplefilter("error", sla.LinAlgWarning)
+                self.Kinv = sla.inv(self.K(), check_finite=False)
         self.recompute_values()
 
     def recompute_values(self) -> None:
@@ -287,7 +294,7 @@ def _start_from(B: _Basis, basis, factor, rng) -> bool:
             return True
     try:
         B.refactor()
-    except (np.linalg.LinAlgError, ValueError):
+    except (np.linalg.LinAlgError, sla.LinAlgWarning, ValueError):
         return False
     return bool(np.all(np.isfinite(B.Kinv))) and B.drift(rng) < 1e-6
 
@@ -336,7 +343,7 @@ def _run(lcp, *, cap_iter, d, check_every, refactor_tol, pivot_tol, basis, facto
             if B.drift(rng) > refactor_tol:
                 try:
                     B.refactor()
-                except (np.linalg.LinAlgError, ValueError):
+                except (np.linalg.LinAlgError, sla.LinAlgWarning, ValueError):
                     return B, Status.NUMERICAL_ERROR, it, "basis became singular"
             else:
                 B.recompute_values()
