@@ -16,6 +16,7 @@ A tour (runs as a doctest)::
 
 from .backends import available_backends, solve
 from .errors import BackendNotFound, InputError, LcpfricError, ModelError, SolveFailed
+from .io import read_siconos
 from .lcp import LCP, Blocks, Residuals
 from .problem import ContactProblem, ContactState, Forces
 from .solution import Solution, Status
@@ -31,6 +32,7 @@ __all__ = [
     "Status",
     "solve",
     "available_backends",
+    "read_siconos",
     "LcpfricError",
     "InputError",
     "ModelError",
