@@ -12,14 +12,27 @@ A tour (runs as a doctest)::
     >>> f = prob.forces(sol)
     >>> round(float(f.P[0]), 12), round(float(f.S_T[0]), 12)   # stick: S_T = -0.1
     (0.5, -0.1)
+
+Follow a load history from one change of contact status to the next (paper §3–4)::
+
+    >>> from lcpfric import springs
+    >>> path = lcpfric.follow(springs.one_node(), [0.0, 1.0, -1.0, 1.0])
+    >>> path.complete
+    True
+    >>> [(round(s.load, 6), str(e.kind)) for s, e in path.events()][1]  # first slip
+    (0.3, 'status change')
 """
 
 from .backends import available_backends, solve
 from .errors import BackendNotFound, InputError, LcpfricError, ModelError, SolveFailed
 from .io import read_siconos
 from .lcp import LCP, Blocks, Residuals
+from .loads import LoadHistory
+from .path import Change, Event, EventKind, Failure, Path, Step
 from .problem import ContactProblem, ContactState, Forces
+from .sensitivity import NodeStatus
 from .solution import Solution, Status
+from .stepper import follow
 
 __all__ = [
     "LCP",
@@ -33,6 +46,15 @@ __all__ = [
     "solve",
     "available_backends",
     "read_siconos",
+    "LoadHistory",
+    "follow",
+    "Path",
+    "Step",
+    "Event",
+    "EventKind",
+    "Change",
+    "Failure",
+    "NodeStatus",
     "LcpfricError",
     "InputError",
     "ModelError",

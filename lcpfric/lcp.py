@@ -168,6 +168,16 @@ class LCP:
     def n(self) -> int:
         return self.r.shape[0]
 
+    def with_rhs(self, r) -> LCP:
+        """The same ``M`` (the same validated, read-only array: no copy, no re-check, and a
+        backend recognises it for warm starts) with another right-hand side ``r``."""
+        new = object.__new__(LCP)
+        for name, value in (("M", self.M), ("r", as_vector("r", r, self.n)),
+                            ("blocks", self.blocks), ("problem", self.problem),
+                            ("name", self.name)):
+            object.__setattr__(new, name, value)
+        return new
+
     def residuals(self, w, z=None) -> Residuals:
         """Residuals of ``w`` (and ``z``; by default ``z = M w + r``)."""
         w = np.asarray(w, dtype=float)

@@ -225,9 +225,17 @@ class ContactProblem:
         return np.concatenate([self.dF_n, self.dF_t, np.zeros(self.k), self.dHF, -self.dHF])
 
     def lcp(self, state: ContactState | None = None, load: float = 0.0) -> LCP:
-        """The LCP of eq. (43)–(44) (see :meth:`rhs` for ``state`` and ``load``)."""
-        return LCP(self.matrix(), self.rhs(state, load), blocks=self.blocks, problem=self,
-                   name=self.name)
+        """The LCP of eq. (43)–(44) (see :meth:`rhs` for ``state`` and ``load``).
+
+        ``M`` does not depend on the state or the load: it is built and validated once per
+        problem, and every LCP of the problem shares it (so warm starts recognise it)."""
+        base = self.__dict__.get("_lcp")
+        if base is None:
+            base = LCP(self.matrix(), self.rhs(state, load), blocks=self.blocks, problem=self,
+                       name=self.name)
+            self.__dict__["_lcp"] = base  # a cache: the dataclass itself stays frozen
+            return base
+        return base.with_rhs(self.rhs(state, load))
 
     # ------------------------------------------------------------------ results
     def forces(self, solution) -> Forces:
@@ -248,7 +256,10 @@ class ContactProblem:
                             np.zeros(self.m))
 
     def advance(self, state: ContactState | None, solution, load: float) -> ContactState:
-        """The state after the increment ``solution`` solved, ending at ``load``."""
+        """The state after the increment ``solution`` solved, ending at ``load``.
+
+        ``slip`` accumulates the relative tangential displacement ``D_T`` at every node, open
+        ones included (there it is relative motion, not frictional slip)."""
         f = self.forces(solution)
         prev = self.initial_state() if state is None else state
         return ContactState(float(load), f.P.copy(), f.S_T.copy(), f.D_n.copy(),

@@ -186,11 +186,23 @@ def _reduce(basis, sc: _Scaled, blocks):
     return b if b[q].all() else None
 
 
+def _unit_rhs(sc: _Scaled) -> _Scaled:
+    """``r̃`` scaled to ``‖r̃‖∞ ≈ 1`` (a power of 2, folded into ``D_w`` and ``D_z``, so
+    ``M̃`` is unchanged): the solution is linear in ``r`` along a basis, and the pivoting
+    tolerances are then relative to the data, also for the tiny increments of a stepper."""
+    rmax = float(np.max(np.abs(sc.r))) if sc.n else 0.0
+    if not rmax > 0:
+        return sc
+    s = float(np.exp2(np.round(np.log2(rmax))))
+    return _Scaled(sc.M, sc.r / s, sc.dw * s, sc.dz * s, sc.keep, sc.free)
+
+
 def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts):
     extras = {"warm_start": basis is not None, "reused_factor": False, "attempts": []}
     it_total = 0
     for label, sc, b, fac, budget in _systems(lcp, basis, factor, scale, mixed, use_crash,
                                               extras):
+        sc = _unit_rhs(sc)
         dd = (d if sc.keep is None else d[sc.keep]) / sc.dz
         o = opts if budget is None else {**opts, "cap_iter": min(opts["cap_iter"], budget)}
         B, status, it, msg = _run(sc, basis=b, factor=fac, d=dd, **o)

@@ -1,0 +1,256 @@
+"""Active set, sensitivity ``dx/dλ = C⁻¹ g`` and the ratio test (paper eq. (53)–(66)).
+
+On a complementary basis (``basis[i]`` True where ``w_i`` is basic) the basic values ``x`` of
+the LCP ``z = M w + r(λ)`` solve ``C x = r(λ)`` with the basis matrix ``C`` of
+:meth:`LCP.basis_matrix`; with ``r(λ) = r₀ + λ g`` (eq. (56)) they are linear,
+``x(λ) = C⁻¹ r₀ + λ C⁻¹ g``, for as long as the basis stays feasible. The paper writes the
+same derivative as ``D = −M⁻¹Gᵀ`` (eq. (57)) when every ``w`` is basic.
+
+Pairs. Each node i owns the pairs ``P⊥D_n``, ``T+⊥D_T+``, ``D_T−⊥T−``; the rigid-body pairs
+``q±⊥V±`` belong to no node. Two kinds of pair carry no sign information and are left out of
+the ratio test (they are *structural*): the ``q±/V±`` pairs (``q`` is free, ``V± = 0``) and the
+tangential pairs of an open node (``P = S_T = 0`` there, so ``T± ≡ 0`` and only
+``D_T = D_T+ − D_T−`` matters). Every other basic value is *signed*: it must stay ≥ 0.
+
+Status of a node, from values (tolerances below, ``tol`` relative):
+
+============ ==========================================================================
+open         ``P ≤ tol·f`` (``f`` the largest ``|P|, |S_T|``); includes grazing, ``D_n = 0``
+slip+        closed and ``D_T > tol·d`` (then ``T+ = 0``: ``S_T = −μP``)
+slip−        closed and ``D_T < −tol·d`` (then ``T− = 0``: ``S_T = +μP``)
+stick        closed otherwise (``|S_T| ≤ μP``)
+============ ==========================================================================
+
+with ``d`` the largest of ``|D_n|, |D_T|``, the displacement entries of ``r`` and ``f``
+times the largest diagonal flexibility (so that round-off in an all-zero increment is not
+read as slip). During a sensitivity step (:func:`step_status`) the same rule applies to
+the rates ``dx/dλ`` for the slip direction and to the midpoint values for open/closed.
+"""
+
+from __future__ import annotations
+
+import enum
+import warnings
+
+import numpy as np
+import scipy.linalg as sla
+
+from .errors import InputError
+
+__all__ = [
+    "NodeStatus", "node_status", "step_status", "basis_status", "signed_mask",
+    "basic_values", "SingularBasis", "ratio_test", "canonical_point", "physical_rates",
+]
+
+_SINGULAR = 1e-13  # |U_ii| / max |U_jj| below which an LU pivot counts as zero
+
+
+class NodeStatus(enum.Enum):
+    """Contact status of one node during a load step."""
+
+    OPEN = "open"
+    STICK = "stick"
+    SLIP_PLUS = "slip+"
+    SLIP_MINUS = "slip-"
+
+    def __str__(self) -> str:
+        return self.value
+
+    @property
+    def closed(self) -> bool:
+        return self is not NodeStatus.OPEN
+
+
+# (P basic, T+ basic, D_T- basic) for each status; open uses (T+, D_T-) for its free D_T
+_NODE_BASIS = {
+    NodeStatus.OPEN: (False, True, True),
+    NodeStatus.STICK: (True, True, False),
+    NodeStatus.SLIP_PLUS: (True, False, False),
+    NodeStatus.SLIP_MINUS: (True, True, True),
+}
+
+
+def _blocks(lcp):
+    if lcp.blocks is None:
+        raise InputError("lcp: the sensitivity analysis needs the block layout of eq. (43)")
+    return lcp.blocks.k, lcp.blocks.m
+
+
+def _scales(lcp, w, z):
+    k, _ = _blocks(lcp)
+    P, Tp = w[:k], w[k:2 * k]
+    mu = lcp.problem.mu if lcp.problem is not None else np.zeros(k)
+    f = max(np.max(np.abs(P)), np.max(np.abs(Tp - mu * P)), 1e-300)
+    DT = z[k:2 * k] - w[2 * k:3 * k]
+    d = max(np.max(np.abs(z[:k])), np.max(np.abs(DT)), np.max(np.abs(lcp.r[:2 * k])),
+            f * _flex(lcp), 1e-300)
+    return f, d
+
+
+def _flex(lcp) -> float:
+    """The largest diagonal flexibility: displacement per unit force."""
+    p = lcp.problem
+    if p is None:
+        return 0.0
+    return float(max(np.max(np.abs(np.diag(p.B_nn))), np.max(np.abs(np.diag(p.B_tt)))))
+
+
+def node_status(lcp, w, z, *, tol: float = 1e-8) -> tuple[NodeStatus, ...]:
+    """Status of each node from the values ``(w, z)`` of an increment solution (see the
+    module docstring for the rule and its tolerances)."""
+    k, _ = _blocks(lcp)
+    w, z = np.asarray(w, float), np.asarray(z, float)
+    f, d = _scales(lcp, w, z)
+    DT = z[k:2 * k] - w[2 * k:3 * k]
+    out = []
+    for i in range(k):
+        if w[i] <= tol * f:
+            out.append(NodeStatus.OPEN)
+        elif DT[i] > tol * d:
+            out.append(NodeStatus.SLIP_PLUS)
+        elif DT[i] < -tol * d:
+            out.append(NodeStatus.SLIP_MINUS)
+        else:
+            out.append(NodeStatus.STICK)
+    return tuple(out)
+
+
+def step_status(lcp, basis, x0, dx, h, *, tol: float = 1e-8) -> tuple[NodeStatus, ...]:
+    """Status of each node during a step of size ``h`` on ``basis``: open or closed from the
+    values at the step's midpoint, the slip direction from the rates ``dx`` (scale-free, so
+    that a short step is classified as well as a long one)."""
+    k, _ = _blocks(lcp)
+    x0, dx = np.asarray(x0, float), np.asarray(dx, float)
+    wm, zm = canonical_point(lcp, basis, x0 + 0.5 * h * dx)
+    f, _ = _scales(lcp, wm, zm)
+    wr, zr = lcp.point_from_basis(basis, dx)
+    DT = zr[k:2 * k] - wr[2 * k:3 * k]
+    fr = max(np.max(np.abs(wr[:k])), np.max(np.abs(wr[k:2 * k])))
+    d = max(np.max(np.abs(zr[:k])), np.max(np.abs(DT)), fr * _flex(lcp), 1e-300)
+    out = []
+    for i in range(k):
+        if wm[i] <= tol * f:
+            out.append(NodeStatus.OPEN)
+        elif DT[i] > tol * d:
+            out.append(NodeStatus.SLIP_PLUS)
+        elif DT[i] < -tol * d:
+            out.append(NodeStatus.SLIP_MINUS)
+        else:
+            out.append(NodeStatus.STICK)
+    return tuple(out)
+
+
+def basis_status(lcp, basis) -> tuple[NodeStatus, ...]:
+    """Status of each node implied by a complementary basis (the status during a step)."""
+    k, _ = _blocks(lcp)
+    b = np.asarray(basis, bool)
+    out = []
+    for i in range(k):
+        if not b[i]:
+            out.append(NodeStatus.OPEN)
+        elif not b[k + i]:
+            out.append(NodeStatus.SLIP_PLUS)
+        elif b[2 * k + i]:
+            out.append(NodeStatus.SLIP_MINUS)
+        else:
+            out.append(NodeStatus.STICK)
+    return tuple(out)
+
+
+def signed_mask(lcp, basis) -> np.ndarray:
+    """Indices whose basic value must stay ≥ 0: ``P`` or ``D_n`` of every node, and the
+    tangential pairs of closed nodes (structural pairs excluded, module docstring)."""
+    k, m = _blocks(lcp)
+    b = np.asarray(basis, bool)
+    mask = np.zeros(lcp.n, bool)
+    mask[:k] = True
+    mask[k:2 * k] = b[:k]
+    mask[2 * k:3 * k] = b[:k]
+    return mask
+
+
+class SingularBasis(ArithmeticError):
+    """A basis matrix ``C`` that cannot be factorized; ``index`` is the pair whose column
+    is (numerically) dependent on the others."""
+
+    def __init__(self, index: int, label: str):
+        super().__init__(f"basis matrix singular at {label}")
+        self.index, self.label = index, label
+
+
+def basic_values(lcp, basis, *rhs) -> tuple[np.ndarray, ...]:
+    """``C⁻¹ v`` for each right-hand side ``v`` (e.g. ``r₀`` and ``g``), one LU of ``C``.
+
+    Raises
+    ------
+    SingularBasis
+        When a pivot of the LU is below ``1e-13`` of the largest.
+    """
+    C = lcp.basis_matrix(basis)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sla.LinAlgWarning)  # singularity is checked below
+        lu, piv = sla.lu_factor(C, check_finite=False)
+    d = np.abs(np.diag(lu))
+    if d.min() <= _SINGULAR * max(d.max(), 1e-300):
+        _, _, vt = np.linalg.svd(C)
+        i = int(np.argmax(np.abs(vt[-1])))
+        raise SingularBasis(i, lcp.blocks.label(i, "w" if basis[i] else "z"))
+    return tuple(_lu_solve_columns((lu, piv), np.column_stack(rhs)).T)
+
+
+def ratio_test(x0, dx, mask, *, rtol: float = 1e-12) -> tuple[float, int | None]:
+    """The next event: the smallest ``h > 0`` at which a signed basic value reaches zero.
+
+    ``h = min over i in mask with dx_i < 0 of max(x0_i, 0) / (−dx_i)`` (FORMULATION.md §5;
+    the paper's cases (59), (61), (64)–(65)). Rates with ``|dx_i| ≤ rtol·‖dx‖∞`` count as
+    zero. Returns ``(inf, None)`` when no value decreases.
+    """
+    x0, dx = np.asarray(x0, float), np.asarray(dx, float)
+    cut = rtol * max(np.max(np.abs(dx)), 1e-300)
+    cand = np.flatnonzero(np.asarray(mask, bool) & (dx < -cut))
+    if cand.size == 0:
+        return float("inf"), None
+    h = np.maximum(x0[cand], 0.0) / -dx[cand]
+    j = int(np.flatnonzero(h <= h.min() * (1 + 1e-9))[0])  # ties: the first pair (P before T±)
+    return float(h[j]), int(cand[j])
+
+
+def canonical_point(lcp, basis, x, *, atol: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """``(w, z)`` from basic values, with the structural pairs written canonically
+    (``D_T± = max(±D_T, 0)``, ``T± = 0`` at open nodes; ``q± = max(±q, 0)``, ``V± = 0``) and
+    signed values in ``[−atol, 0)`` set to zero."""
+    k, m = _blocks(lcp)
+    w, z = lcp.point_from_basis(basis, x)
+    w, z = w.copy(), z.copy()
+    op = ~np.asarray(basis[:k], bool)
+    DT = z[k:2 * k] - w[2 * k:3 * k]
+    w[k:2 * k][op] = 0.0
+    z[2 * k:3 * k][op] = 0.0
+    z[k:2 * k][op] = np.maximum(DT[op], 0.0)
+    w[2 * k:3 * k][op] = np.maximum(-DT[op], 0.0)
+    if m:
+        q = w[3 * k:3 * k + m] - w[3 * k + m:]
+        w[3 * k:3 * k + m], w[3 * k + m:] = np.maximum(q, 0.0), np.maximum(-q, 0.0)
+        z[3 * k:] = 0.0
+    for a in (w, z):
+        a[(a < 0) & (a >= -atol)] = 0.0
+    return w, z
+
+
+def physical_rates(lcp, basis, dx) -> np.ndarray:
+    """``(P', S_T', D_n', D_T', q')`` stacked, from basic rates ``dx`` on ``basis``."""
+    k, m = _blocks(lcp)
+    w, z = lcp.point_from_basis(basis, dx)
+    mu = lcp.problem.mu
+    P, S = w[:k], w[k:2 * k] - mu * w[:k]
+    return np.concatenate([P, S, z[:k], z[k:2 * k] - w[2 * k:3 * k],
+                           w[3 * k:3 * k + m] - w[3 * k + m:]])
+
+
+def _lu_solve_columns(lu_piv, U):
+    """Column by column: a multi-column ``getrs`` can hit a slow threaded path in OpenBLAS
+    on small matrices, single vectors do not."""
+    out = np.empty_like(U, dtype=float)
+    for j in range(U.shape[1]):
+        out[:, j] = sla.lu_solve(lu_piv, U[:, j], check_finite=False)
+    return out
