@@ -178,14 +178,20 @@ class SingularBasis(ArithmeticError):
         self.index, self.label = index, label
 
 
-def basic_values(lcp, basis, *rhs) -> tuple[np.ndarray, ...]:
+def basic_values(lcp, basis, *rhs, factor=None) -> tuple[np.ndarray, ...]:
     """``C⁻¹ v`` for each right-hand side ``v`` (e.g. ``r₀`` and ``g``), one LU of ``C``.
+
+    ``factor``: a backend's factorization of this very basis (``Solution.factor`` with a
+    ``solve`` method, for the same ``M`` and basis); then no LU is needed.
 
     Raises
     ------
     SingularBasis
         When a pivot of the LU is below ``1e-13`` of the largest.
     """
+    if (factor is not None and hasattr(factor, "solve") and getattr(factor, "M", None) is lcp.M
+            and factor.basis is not None and np.array_equal(factor.basis, basis)):
+        return tuple(factor.solve(v) for v in rhs)
     C = lcp.basis_matrix(basis)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", sla.LinAlgWarning)  # singularity is checked below

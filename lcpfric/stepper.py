@@ -30,10 +30,10 @@ basis changes wherever it will inside an increment (the paper's point).
 from __future__ import annotations
 
 import dataclasses
-from contextlib import nullcontext
 
 import numpy as np
 
+from ._threads import blas_limit
 from .backends import solve
 from .errors import InputError, SolveFailed
 from .loads import LoadHistory
@@ -120,12 +120,12 @@ def _zero_point(problem, state):
     return np.maximum(w, 0.0), np.maximum(z, 0.0)
 
 
-def _start_on(lcp0, basis, g, w0, z0, length, tol):
+def _start_on(lcp0, basis, g, w0, z0, length, tol, factor=None):
     """``(x0, dx, mask, h_event, index)`` when ``basis`` reproduces the state at zero
     increment (``x₀ = C⁻¹r₀`` feasible and equal to it, within ``max(1e-8, 100 tol)``: the
     state is only as exact as the solve that made it) and stays feasible for a positive
     increment; None otherwise. Raises SingularBasis."""
-    x0, dx = basic_values(lcp0, basis, lcp0.r, g)
+    x0, dx = basic_values(lcp0, basis, lcp0.r, g, factor=factor)
     mask = signed_mask(lcp0, basis)
     scale = max(1.0, np.max(np.abs(x0))) * max(1e-8, 100 * tol)
     if np.any(x0[mask] < -scale):
@@ -194,7 +194,7 @@ def _sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
             basis = sol.basis if sol.basis is not None else active_set(
                 lcp_t, sol.w, sol.z, g).basis
             try:
-                start = _start_on(lcp0, basis, g, w0, z0, length, tol)
+                start = _start_on(lcp0, basis, g, w0, z0, length, tol, factor=sol.factor)
             except SingularBasis as exc:
                 start, singular = None, exc
             else:
@@ -356,7 +356,7 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
     run = _Run(problem, history, backend, tol, native)
     run.max_steps = int(max_steps)
     failure = stopped = None
-    with _blas_limit(blas_threads):
+    with blas_limit(blas_threads):
         try:
             stopped = _follow(run, strategy, first_increment, increments, min_increment,
                               on_breakdown)
@@ -367,16 +367,6 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
         raise SolveFailed(f"step {failure.step}: the solve at λ = {failure.load:.12g} failed "
                           f"({failure.message})", failure.solution, path)
     return path
-
-
-def _blas_limit(threads):
-    if threads is None:
-        return nullcontext()
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # optional
-        return nullcontext()
-    return threadpool_limits(limits=threads, user_api="blas")
 
 
 def _follow(run, strategy, first_increment, increments, min_increment, on_breakdown):

@@ -163,3 +163,19 @@ def test_physical_units(s, seed):
     # forces are O(1) here; 1e-9 leaves room for the conditioning of the final basis
     np.testing.assert_allclose(fb.P, fa.P, atol=1e-9)
     np.testing.assert_allclose(fb.S_T, fa.S_T, atol=1e-9)
+
+
+@pytest.mark.parametrize("m", [0, 1, 2])
+def test_factor_solves_with_the_final_basis(m):
+    """``Solution.factor.solve(v)`` is ``C⁻¹ v`` for the returned basis (checked against a
+    dense solve with ``LCP.basis_matrix``), for any v, also where the pivoting ran on the
+    mixed system with q free: so a stepper can take dx/dλ = C⁻¹ g from it."""
+    lcp = friction(10, m, 5).lcp()
+    s = solve(lcp)
+    assert s.found
+    C = lcp.basis_matrix(s.basis)
+    rng = np.random.default_rng(0)
+    for v in (lcp.r, rng.standard_normal(lcp.n)):
+        x = np.linalg.solve(C, v)
+        # two solves of a well-conditioned basis (cond ~1e2): agreement to ~1e-13
+        np.testing.assert_allclose(s.factor.solve(v), x, atol=1e-12 * max(1, abs(x).max()))

@@ -325,7 +325,10 @@ def test_failure_raises_naming_step_and_load():
 def test_failure_recorded_returns_the_partial_path():
     path = follow(springs.two_nodes(), CYCLE, backend=_failing_after(3), on_failure="record")
     assert not path.complete and path.failure.step == 3
-    assert [s.load for s in path.steps] == follow(springs.two_nodes(), CYCLE).loads[:3].tolist()
+    # the same event loads up to round-off (the failing wrapper carries no factorization, so
+    # its basic values come from an LU of C instead of Lemke's K⁻¹)
+    np.testing.assert_allclose([s.load for s in path.steps],
+                               follow(springs.two_nodes(), CYCLE).loads[:3], rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("kwargs, field", [

@@ -28,7 +28,7 @@ class _Basis:
     def __init__(self, M: np.ndarray, r: np.ndarray, cap: int):
         n = r.shape[0]
         self.n, self.M, self.r = n, M, r
-        self.MF = np.asfortranarray(M)
+        self.MF = M if M.flags.f_contiguous else np.asfortranarray(M)
         self.p = 0
         self.xs = np.empty(cap, dtype=np.int64)  # variable ids of X slots (j ≥ 0: w_j)
         self.rs = np.empty(cap, dtype=np.int64)  # row ids of R slots

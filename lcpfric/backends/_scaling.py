@@ -40,7 +40,8 @@ def _free_rigid_body(sc: _Scaled, blocks) -> _Scaled:
     keep = np.setdiff1d(np.arange(n), np.arange(n)[blocks.slice(4)])
     free = np.zeros(keep.size, dtype=bool)
     free[blocks.slice(3)] = True
-    return _Scaled(sc.M[np.ix_(keep, keep)], sc.r[keep], sc.dw[keep], sc.dz[keep], keep, free)
+    return _Scaled(np.asfortranarray(sc.M[np.ix_(keep, keep)]), sc.r[keep], sc.dw[keep],
+                   sc.dz[keep], keep, free)
 
 
 def _crash_basis(sc: _Scaled, blocks) -> np.ndarray | None:
@@ -93,5 +94,5 @@ def _equilibrate(lcp: LCP, sweeps: int = 8) -> _Scaled:
         cmax = (A * (dw[None, :] / dz[:, None])).max(axis=0)
         cmax[cmax == 0] = 1.0
         dw = dw / _pow2(np.sqrt(cmax))
-    return _Scaled(M * (dw[None, :] / dz[:, None]), r / dz, dw, dz)
+    return _Scaled(np.asfortranarray(M * (dw[None, :] / dz[:, None])), r / dz, dw, dz)
 

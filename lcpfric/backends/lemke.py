@@ -57,22 +57,17 @@ None leaves the BLAS alone). ``max_iter`` defaults to ``max(1000, 50 n)`` pivots
 from __future__ import annotations
 
 import time
-from contextlib import nullcontext
 from dataclasses import dataclass
 
 import numpy as np
 
+from .._threads import blas_limit
 from ..errors import InputError
 from ..lcp import LCP
 from ..solution import BackendResult, Status
 from ._crash import crash
 from ._pivoting import _run
 from ._scaling import _crash_basis, _equilibrate, _free_rigid_body, _Scaled
-
-try:  # optional: pin BLAS to one thread during the pivots (see ``blas_threads``)
-    from threadpoolctl import threadpool_limits
-except ImportError:  # pragma: no cover - depends on the environment
-    threadpool_limits = None
 
 __all__ = ["solve", "LemkeFactor"]
 
@@ -83,8 +78,9 @@ _THREADS_FROM_N = 200  # below this size pinning costs more than it saves
 class LemkeFactor:
     """The final basis of a Lemke solve and the inverse of its reduced matrix ``K``.
 
-    ``xs`` lists the basic ``w`` indices in the order of ``Kinv``'s rows, ``rs`` the rows
-    (the same set, maybe another order) in the order of its columns.
+    ``xs`` lists the basic ``w`` indices of the system pivoted on (``scaled``: equilibrated,
+    possibly the mixed LCP) in the order of ``Kinv``'s rows, ``rs`` the rows in the order of
+    its columns; ``basis`` is the final basis of the LCP as given.
     """
 
     M: np.ndarray
@@ -92,6 +88,43 @@ class LemkeFactor:
     rs: np.ndarray
     Kinv: np.ndarray  # of the scaled system
     scaled: _Scaled | None = None
+    basis: np.ndarray | None = None
+
+    def solve(self, v: np.ndarray) -> np.ndarray:
+        """``C⁻¹ v`` for the basis matrix ``C`` of ``basis`` (``LCP.basis_matrix``): the
+        basic values for right-hand side ``v``, in O(n p), with no factorization."""
+        sc = self.scaled
+        v = np.asarray(v, dtype=float)
+        n = self.M.shape[0]
+        if sc.keep is not None:
+            # the mixed system: per rigid-body unknown j, the equation row is V+_j where
+            # q+_j is basic and V−_j (= −V+_j in (43)) where q−_j is
+            m = int(np.count_nonzero(sc.free))
+            k = (n - 2 * m) // 3
+            qp, qm = slice(3 * k, 3 * k + m), slice(3 * k + m, n)
+            minus = self.basis[qm]
+            vk = v[sc.keep].copy()
+            vk[qp] = np.where(minus, -v[qm], v[qp])
+        else:
+            vk = v
+        vt = vk / sc.dz
+        Mx = sc.M[:, self.xs]
+        xX = self.Kinv @ vt[self.rs]
+        xX += self.Kinv @ (vt[self.rs] + Mx[self.rs] @ xX)  # one step of refinement
+        zt = vt + Mx @ xX
+        wt = np.zeros(sc.n)
+        wt[self.xs] = xX
+        basic = np.zeros(sc.n, dtype=bool)
+        basic[self.xs] = True
+        x_red = np.where(basic, wt * sc.dw, zt * sc.dz)
+        if sc.keep is None:
+            return x_red
+        x = np.zeros(n)
+        x[sc.keep] = x_red
+        q, other = x_red[qp], v[qp] + v[qm]  # the other V: v_{V±} − (−v_{V∓}) = their sum
+        x[qp] = np.where(minus, other, q)
+        x[qm] = np.where(minus, -q, other)
+        return x
 
 
 def _warm_basis(lcp: LCP, warm_start):
@@ -140,8 +173,7 @@ def solve(
     rng = np.random.default_rng(seed)
     opts = dict(cap_iter=cap_iter, check_every=check_every, refactor_tol=refactor_tol,
                 pivot_tol=pivot_tol, rng=rng, tol=tol, art_rule=artificial_leaves_on_tie)
-    pin = threadpool_limits is not None and blas_threads and n >= _THREADS_FROM_N
-    with threadpool_limits(blas_threads, user_api="blas") if pin else nullcontext():
+    with blas_limit(blas_threads if n >= _THREADS_FROM_N else None):
         sc, B, status, it, msg, extras = _attempts(lcp, basis, factor, d, scale, mixed,
                                                    crash_start, opts)
     return _result(lcp, sc, B, status, it, msg, extras, t0)
@@ -238,7 +270,7 @@ def _result(lcp, sc, B, status, it, msg, extras, t0):
     p = B.p
     fac = None
     if status is Status.SOLVED:
-        fac = LemkeFactor(lcp.M, B.xs[:p].copy(), B.rs[:p].copy(), B.Kinv.copy(), sc)
+        fac = LemkeFactor(lcp.M, B.xs[:p].copy(), B.rs[:p].copy(), B.Kinv.copy(), sc, basis)
     return BackendResult(
         w=w, status=status, z=None, iterations=it, solve_time=time.perf_counter() - t0,
         basis=basis if status is Status.SOLVED else None, extras=extras, message=msg,

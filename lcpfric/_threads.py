@@ -1,0 +1,51 @@
+"""Pinning the BLAS to a number of threads, cheaply and re-entrantly.
+
+Pivoting and the stepper's updates are memory-bound BLAS-2 operations; a multi-threaded
+BLAS only adds synchronisation to them (measured 4× slower on a busy 2-core machine). This
+uses threadpoolctl when it is installed, with one controller for the process (finding the
+BLAS libraries costs milliseconds, too much per solve), and does nothing inside a block that
+already holds the same limit.
+"""
+
+from __future__ import annotations
+
+import threading
+from contextlib import contextmanager, nullcontext
+
+__all__ = ["blas_limit"]
+
+_state = threading.local()
+_controller = None
+
+
+def _get_controller():
+    global _controller
+    if _controller is None:
+        try:
+            from threadpoolctl import ThreadpoolController
+        except ImportError:  # pragma: no cover - depends on the environment
+            _controller = False
+        else:
+            _controller = ThreadpoolController()
+    return _controller
+
+
+@contextmanager
+def _limited(controller, threads: int):
+    prev = getattr(_state, "threads", None)
+    _state.threads = threads
+    try:
+        with controller.limit(limits=threads, user_api="blas"):
+            yield
+    finally:
+        _state.threads = prev
+
+
+def blas_limit(threads: int | None):
+    """A context manager holding the BLAS to ``threads`` (None or 0: leave it alone)."""
+    if not threads or getattr(_state, "threads", None) == threads:
+        return nullcontext()
+    controller = _get_controller()
+    if not controller:
+        return nullcontext()
+    return _limited(controller, threads)
