@@ -191,7 +191,7 @@ def basic_values(lcp, basis, *rhs, factor=None) -> tuple[np.ndarray, ...]:
     """
     if (factor is not None and hasattr(factor, "solve") and getattr(factor, "M", None) is lcp.M
             and factor.basis is not None and np.array_equal(factor.basis, basis)):
-        return tuple(factor.solve(v) for v in rhs)
+        return tuple(factor.solve(np.column_stack(rhs)).T)
     C = lcp.basis_matrix(basis)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", sla.LinAlgWarning)  # singularity is checked below

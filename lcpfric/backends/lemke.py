@@ -92,9 +92,11 @@ class LemkeFactor:
 
     def solve(self, v: np.ndarray) -> np.ndarray:
         """``C⁻¹ v`` for the basis matrix ``C`` of ``basis`` (``LCP.basis_matrix``): the
-        basic values for right-hand side ``v``, in O(n p), with no factorization."""
+        basic values for right-hand side ``v`` (a vector, or a matrix of columns), in
+        O(n p) per column, with no factorization."""
         sc = self.scaled
         v = np.asarray(v, dtype=float)
+        V = v[:, None] if v.ndim == 1 else v
         n = self.M.shape[0]
         if sc.keep is not None:
             # the mixed system: per rigid-body unknown j, the equation row is V+_j where
@@ -102,29 +104,30 @@ class LemkeFactor:
             m = int(np.count_nonzero(sc.free))
             k = (n - 2 * m) // 3
             qp, qm = slice(3 * k, 3 * k + m), slice(3 * k + m, n)
-            minus = self.basis[qm]
-            vk = v[sc.keep].copy()
-            vk[qp] = np.where(minus, -v[qm], v[qp])
+            minus = self.basis[qm][:, None]
+            Vk = V[sc.keep].copy()
+            Vk[qp] = np.where(minus, -V[qm], V[qp])
         else:
-            vk = v
-        vt = vk / sc.dz
+            Vk = V
+        Vt = Vk / sc.dz[:, None]
         Mx = sc.M[:, self.xs]
-        xX = self.Kinv @ vt[self.rs]
-        xX += self.Kinv @ (vt[self.rs] + Mx[self.rs] @ xX)  # one step of refinement
-        zt = vt + Mx @ xX
-        wt = np.zeros(sc.n)
-        wt[self.xs] = xX
+        XX = self.Kinv @ Vt[self.rs]
+        XX += self.Kinv @ (Vt[self.rs] + Mx[self.rs] @ XX)  # one step of refinement
+        Zt = Vt + Mx @ XX
+        Wt = np.zeros_like(Zt)
+        Wt[self.xs] = XX
         basic = np.zeros(sc.n, dtype=bool)
         basic[self.xs] = True
-        x_red = np.where(basic, wt * sc.dw, zt * sc.dz)
+        X_red = np.where(basic[:, None], Wt * sc.dw[:, None], Zt * sc.dz[:, None])
         if sc.keep is None:
-            return x_red
-        x = np.zeros(n)
-        x[sc.keep] = x_red
-        q, other = x_red[qp], v[qp] + v[qm]  # the other V: v_{V±} − (−v_{V∓}) = their sum
-        x[qp] = np.where(minus, other, q)
-        x[qm] = np.where(minus, -q, other)
-        return x
+            X = X_red
+        else:
+            X = np.zeros((n, V.shape[1]))
+            X[sc.keep] = X_red
+            q, other = X_red[qp], V[qp] + V[qm]  # the other V: v_{V±} − (−v_{V∓})
+            X[qp] = np.where(minus, other, q)
+            X[qm] = np.where(minus, -q, other)
+        return X[:, 0] if v.ndim == 1 else X
 
 
 def _warm_basis(lcp: LCP, warm_start):
