@@ -1,0 +1,127 @@
+"""Clarabel (interior point, homogeneous embedding) on the QP formulations of
+:mod:`lcpfric.backends.qp`.
+
+Method: Goulart & Chen, "Clarabel: an interior-point solver for conic programs with quadratic
+objectives" (2024). The QP becomes ``A x + s = b``, ``s`` in a zero cone (equilibrium rows)
+and a nonnegative cone (only the finite bounds: a row for an infinite bound would be a slack
+of size ∞). Clarabel reads **only the upper triangle** of ``P``: we pass ``triu(H)`` of the
+symmetric Hessian explicitly (passing a nonsymmetric ``M`` for ``wᵀ M w``, or a lower
+triangle, silently changes the problem). The native solver is kept and updated in place
+(``update(q=…, b=…)``, which needs ``presolve_enable = False`` and
+``input_sparse_dropzeros = False``) as long as the set of finite bounds stays the same; it is
+rebuilt when that set changes (the first Tresca iterate has no slip bound). Interior-point
+methods do not warm-start, so reuse saves the setup only.
+
+Tolerances: ``tol_gap_abs = tol_gap_rel = tol_feas = eps``, floored at 1e-10 (at 1e-11
+Clarabel was measured to stop with ``InsufficientProgress`` on an early iterate), and
+``tol_ktratio = eps``; ``AlmostSolved`` counts as the solver's claim of success (the
+certificate decides). Native options are set on ``DefaultSettings``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import clarabel
+import numpy as np
+import scipy.sparse as sp
+
+from ..solution import BackendResult, Status
+from .qp import QP, InnerResult, solve_with
+
+__all__ = ["solve"]
+
+EPS_FLOOR = 1e-10
+
+_STATUS = {
+    "Solved": Status.SOLVED,
+    "AlmostSolved": Status.SOLVED,
+    "MaxIterations": Status.ITERATION_LIMIT,
+    "MaxTime": Status.ITERATION_LIMIT,
+    "PrimalInfeasible": Status.INFEASIBLE,
+    "AlmostPrimalInfeasible": Status.INFEASIBLE,
+    "DualInfeasible": Status.INFEASIBLE,
+    "AlmostDualInfeasible": Status.INFEASIBLE,
+    "InsufficientProgress": Status.NOT_CONVERGED,
+}
+
+
+class Inner:
+    """A Clarabel solver for one :class:`QP`, rebuilt when the set of finite bounds changes."""
+
+    def __init__(self, qp: QP, eps: float, max_iter: int | None, native: dict):
+        self.qp = qp
+        self.n_eq = qp.A.shape[0]
+        self.P = sp.triu(sp.csc_matrix(qp.H), format="csc")
+        s = clarabel.DefaultSettings()
+        s.verbose = False
+        s.presolve_enable = False
+        s.input_sparse_dropzeros = False
+        e = max(eps, EPS_FLOOR)
+        s.tol_gap_abs = s.tol_gap_rel = s.tol_feas = s.tol_ktratio = e
+        if max_iter:
+            s.max_iter = int(max_iter)
+        for k, v in native.items():
+            setattr(s, k, v)
+        self.settings = s
+        self.setup_time = 0.0
+        self._build()
+
+    def _masks(self):
+        q = self.qp
+        return tuple(np.isfinite(a) for a in (q.l, q.u, q.lb, q.ub))
+
+    def _rows(self):
+        """``A_cl x + s = b_cl``: equality rows, then ``−C x ≥ −l``, ``C x ≤ u``, bounds."""
+        q, (ml, mu_, mlb, mub) = self.qp, self.masks
+        n = q.n
+        I = sp.eye(n, format="csr")
+        C = sp.csr_matrix(q.C)
+        A = sp.vstack([sp.csr_matrix(q.A), -C[ml], C[mu_], -I[mlb], I[mub]], format="csc")
+        b = np.concatenate([q.b, -q.l[ml], q.u[mu_], -q.lb[mlb], q.ub[mub]])
+        return A, b
+
+    def _build(self):
+        t0 = time.perf_counter()
+        self.masks = self._masks()
+        A, b = self._rows()
+        cones = [clarabel.ZeroConeT(self.n_eq), clarabel.NonnegativeConeT(A.shape[0] - self.n_eq)]
+        self.solver = clarabel.DefaultSolver(self.P, self.qp.g, A, b, cones, self.settings)
+        self.setup_time += time.perf_counter() - t0
+
+    def update(self, **vectors):
+        for k, v in vectors.items():
+            setattr(self.qp, k, v)
+        if any(not np.array_equal(a, b) for a, b in zip(self._masks(), self.masks, strict=True)):
+            self._build()
+            return
+        kw = {"q": self.qp.g} if "g" in vectors else {}
+        if set(vectors) - {"g"}:
+            kw["b"] = self._rows()[1]
+        self.solver.update(**kw)
+
+    def solve(self) -> InnerResult:
+        t0 = time.perf_counter()
+        sol = self.solver.solve()
+        t = time.perf_counter() - t0
+        setup, self.setup_time = self.setup_time, 0.0
+        native = str(sol.status)
+        status = _STATUS.get(native, Status.NUMERICAL_ERROR)
+        z = np.array(sol.z)
+        return InnerResult(x=np.array(sol.x), y=z[: self.n_eq], status=status, native=native,
+                           iterations=int(sol.iterations), setup_time=setup, solve_time=t)
+
+
+def solve(lcp, *, tol, max_iter=None, warm_start=None, formulation=None, accuracy=None,
+          relax=1.0, outer_tol=None, outer_max_iter=200, polish=True, **native) -> BackendResult:
+    """Solve ``lcp`` with Clarabel on ``formulation`` (see :mod:`lcpfric.backends.qp`).
+
+    ``max_iter`` limits Clarabel's iterations per QP; ``outer_tol``/``outer_max_iter`` and
+    ``relax`` (ω) control the fixed point; ``native`` sets ``clarabel.DefaultSettings``.
+    """
+    return solve_with(
+        lambda qp, eps, mi: Inner(qp, eps, mi, native), lcp, backend="clarabel", tol=tol,
+        max_iter=max_iter, warm_start=warm_start, formulation=formulation, accuracy=accuracy,
+        relax=relax, outer_tol=outer_tol, outer_max_iter=outer_max_iter, polish=polish,
+        settings_key=(repr(sorted(native.items())),),
+    )

@@ -1,0 +1,144 @@
+"""cvxpy models of the same QPs (:mod:`lcpfric.backends.qp`), as an independent reference.
+
+Each QP is written as a cvxpy problem (``0.5 * quad_form(x, H) + g @ x``, the equilibrium as
+an equality constraint, the finite bounds as inequalities) with the vectors that change
+between iterations as ``cp.Parameter``s, so re-solving reuses cvxpy's canonicalization.
+The default solver is Clarabel (``solver=`` picks another one). cvxpy's disciplined convex
+programming check rejects ``direct`` at μ > 0 (``M + Mᵀ`` is indefinite): that is reported
+as :attr:`Status.NONCONVEX` before any solver runs, which is the point of a modelling layer.
+
+Tolerances: for Clarabel ``tol_gap_abs = tol_gap_rel = tol_feas = eps`` (floored at
+1e-10, see :mod:`lcpfric.backends.clarabel_`); for other solvers their defaults unless given
+natively. Native options go to
+``Problem.solve``. The equality constraint's ``dual_value`` is ``y`` in the convention of
+:class:`~lcpfric.backends.qp.InnerResult` (cvxpy's Lagrangian adds ``+νᵀ(Ax − b)``); the
+tests check the sign through the certificate, which fails at once if ``q`` has the wrong one.
+"""
+
+from __future__ import annotations
+
+import time
+
+import cvxpy as cp
+import numpy as np
+
+from ..solution import BackendResult, Status
+from .qp import QP, InnerResult, NonConvex, solve_with
+
+__all__ = ["solve"]
+
+EPS_FLOOR = 1e-10
+_STATUS = {
+    cp.OPTIMAL: Status.SOLVED,
+    cp.OPTIMAL_INACCURATE: Status.SOLVED,  # the certificate decides
+    cp.INFEASIBLE: Status.INFEASIBLE,
+    cp.INFEASIBLE_INACCURATE: Status.INFEASIBLE,
+    cp.UNBOUNDED: Status.INFEASIBLE,
+    cp.UNBOUNDED_INACCURATE: Status.INFEASIBLE,
+    cp.USER_LIMIT: Status.ITERATION_LIMIT,
+}
+
+
+class Inner:
+    """A parametrised cvxpy problem for one :class:`QP`; rebuilt if the finite bounds change."""
+
+    def __init__(self, qp: QP, eps: float, max_iter: int | None, native: dict):
+        self.qp = qp
+        native = dict(native)
+        self.solver = native.pop("solver", cp.CLARABEL)
+        opts = dict(native)
+        e = max(eps, EPS_FLOOR)
+        if self.solver == cp.CLARABEL:
+            opts.setdefault("tol_gap_abs", e)
+            opts.setdefault("tol_gap_rel", e)
+            opts.setdefault("tol_feas", e)
+            if max_iter:
+                opts.setdefault("max_iter", int(max_iter))
+        self.opts = opts
+        self.setup_time = 0.0
+        self._build()
+
+    def _masks(self):
+        q = self.qp
+        return tuple(np.isfinite(a) for a in (q.l, q.u, q.lb, q.ub))
+
+    def _build(self):
+        t0 = time.perf_counter()
+        q = self.qp
+        self.masks = ml, mu_, mlb, mub = self._masks()
+        x = cp.Variable(q.n)
+        self.par = {nm: cp.Parameter(int(np.count_nonzero(m)) if m is not None else q.n)
+                    for nm, m in (("g", None), ("l", ml), ("u", mu_), ("lb", mlb), ("ub", mub))}
+        self.par["b"] = cp.Parameter(q.A.shape[0])
+        H = 0.5 * (q.H + q.H.T)
+        obj = 0.5 * cp.quad_form(x, H) + self.par["g"] @ x
+        cons = []
+        self.eq = None
+        if q.A.shape[0]:
+            self.eq = q.A @ x == self.par["b"]
+            cons.append(self.eq)
+        if ml.any():
+            cons.append(q.C[ml] @ x >= self.par["l"])
+        if mu_.any():
+            cons.append(q.C[mu_] @ x <= self.par["u"])
+        if mlb.any():
+            cons.append(x[np.flatnonzero(mlb)] >= self.par["lb"])
+        if mub.any():
+            cons.append(x[np.flatnonzero(mub)] <= self.par["ub"])
+        self.x = x
+        self.problem = cp.Problem(cp.Minimize(obj), cons)
+        if not self.problem.is_dcp():
+            raise NonConvex("cvxpy: the QP is not DCP (its Hessian is not positive "
+                            "semidefinite), so no solver is called", "DCPError")
+        self._set()
+        self.setup_time += time.perf_counter() - t0
+
+    def _set(self):
+        q, (ml, mu_, mlb, mub) = self.qp, self.masks
+        self.par["g"].value = q.g
+        self.par["b"].value = q.b
+        for nm, m, v in (("l", ml, q.l), ("u", mu_, q.u), ("lb", mlb, q.lb), ("ub", mub, q.ub)):
+            self.par[nm].value = v[m]
+
+    def update(self, **vectors):
+        for k, v in vectors.items():
+            setattr(self.qp, k, v)
+        if any(not np.array_equal(a, b) for a, b in zip(self._masks(), self.masks, strict=True)):
+            self._build()
+        else:
+            self._set()
+
+    def solve(self) -> InnerResult:
+        t0 = time.perf_counter()
+        try:
+            self.problem.solve(solver=self.solver, **self.opts)
+            native = str(self.problem.status)
+        except cp.error.SolverError as exc:
+            native = f"SolverError: {exc}"
+        t = time.perf_counter() - t0
+        setup, self.setup_time = self.setup_time, 0.0
+        status = _STATUS.get(native, Status.NUMERICAL_ERROR)
+        n = self.qp.n
+        x = self.x.value if self.x.value is not None else np.full(n, np.nan)
+        y = (np.asarray(self.eq.dual_value, dtype=float)
+             if self.eq is not None and self.eq.dual_value is not None
+             else np.zeros(self.qp.A.shape[0]))
+        stats = self.problem.solver_stats
+        it = int(stats.num_iters or 0) if stats is not None else 0
+        return InnerResult(x=np.asarray(x, dtype=float), y=y, status=status, native=native,
+                           iterations=it, setup_time=setup, solve_time=t)
+
+
+def solve(lcp, *, tol, max_iter=None, warm_start=None, formulation=None, accuracy=None,
+          relax=1.0, outer_tol=None, outer_max_iter=200, polish=True, **native) -> BackendResult:
+    """Solve ``lcp`` with a cvxpy model of ``formulation`` (see :mod:`lcpfric.backends.qp`).
+
+    ``solver=`` (native) picks cvxpy's solver (default Clarabel); other native options go to
+    ``Problem.solve``.
+    """
+    return solve_with(
+        lambda qp, eps, mi: Inner(qp, eps, mi, native), lcp, backend="cvxpy", tol=tol,
+        max_iter=max_iter, warm_start=warm_start, formulation=formulation, accuracy=accuracy,
+        relax=relax, outer_tol=outer_tol, outer_max_iter=outer_max_iter, polish=polish,
+        settings_key=(repr(sorted(native.items())),),
+    )

@@ -1,0 +1,109 @@
+"""OSQP (operator splitting, ADMM) on the QP formulations of :mod:`lcpfric.backends.qp`.
+
+Method: Stellato et al., "OSQP: an operator splitting solver for quadratic programs",
+Math. Prog. Comp. 12 (2020). One native ``osqp.OSQP`` object is set up per formulation and
+kept: across fixed-point iterations only ``q`` (de Saxcé) or the bounds ``l, u`` (Tresca) are
+updated, and OSQP warm-starts from its previous iterate; across load steps the object travels
+in ``Solution.factor`` (pass the previous solution as ``warm_start``).
+
+Tolerances: ``eps_abs = eps_rel = eps`` with ``eps`` from ``accuracy`` (see
+:data:`~lcpfric.backends.qp.ACCURACY`) or ``tol``, floored at 1e-9 (ADMM's iterations grow
+like 1/eps; below that OSQP rarely terminates) and always with solution polishing, which
+solves the KKT system of the identified active set and so reaches near machine precision when
+the active set is right. A nonconvex QP (``direct`` at μ > 0) makes OSQP's setup raise
+``OSQPException(OSQP_NONCVX_ERROR)``, or its solve report ``non convex``: both are reported as
+:attr:`Status.NONCONVEX`. Native options pass through to ``OSQP.setup``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+from osqp.interface import OSQPException, SolverError, SolverStatus
+
+from ..solution import BackendResult, Status
+from .qp import QP, InnerResult, NonConvex, solve_with
+
+__all__ = ["solve"]
+
+EPS_FLOOR = 1e-9
+
+_STATUS = {
+    SolverStatus.OSQP_SOLVED: Status.SOLVED,
+    SolverStatus.OSQP_SOLVED_INACCURATE: Status.SOLVED,  # the certificate decides
+    SolverStatus.OSQP_MAX_ITER_REACHED: Status.ITERATION_LIMIT,
+    SolverStatus.OSQP_TIME_LIMIT_REACHED: Status.ITERATION_LIMIT,
+    SolverStatus.OSQP_PRIMAL_INFEASIBLE: Status.INFEASIBLE,
+    SolverStatus.OSQP_PRIMAL_INFEASIBLE_INACCURATE: Status.INFEASIBLE,
+    SolverStatus.OSQP_DUAL_INFEASIBLE: Status.INFEASIBLE,
+    SolverStatus.OSQP_DUAL_INFEASIBLE_INACCURATE: Status.INFEASIBLE,
+    SolverStatus.OSQP_NON_CVX: Status.NONCONVEX,
+}
+
+
+class Inner:
+    """One OSQP object for one :class:`QP`: constraints ``[A; C; I] x`` in ``[l, u]``."""
+
+    def __init__(self, qp: QP, eps: float, max_iter: int | None, native: dict):
+        n = qp.n
+        self.n_eq = qp.A.shape[0]
+        self.vec = qp.vectors()
+        P = sp.csc_matrix(np.triu(qp.H))
+        A = sp.vstack([sp.csc_matrix(qp.A), sp.csc_matrix(qp.C), sp.eye(n)], format="csc")
+        settings = dict(eps_abs=max(eps, EPS_FLOOR), eps_rel=max(eps, EPS_FLOOR),
+                        max_iter=max_iter or 100_000, polishing=True, polish_refine_iter=10,
+                        warm_starting=True, verbose=False)
+        settings.update(native)
+        self.solver = osqp.OSQP()
+        t0 = time.perf_counter()
+        try:
+            self.solver.setup(P, qp.g, A, *self._lu(), **settings)
+        except OSQPException as exc:
+            if exc == SolverError.OSQP_NONCVX_ERROR:
+                raise NonConvex("OSQP setup: the QP is nonconvex (KKT factorization failed)",
+                                "OSQP_NONCVX_ERROR") from None
+            raise
+        self.setup_time = time.perf_counter() - t0
+
+    def _lu(self):
+        v = self.vec
+        return (np.concatenate([v["b"], v["l"], v["lb"]]),
+                np.concatenate([v["b"], v["u"], v["ub"]]))
+
+    def update(self, **vectors):
+        self.vec.update(vectors)
+        kw = {}
+        if "g" in vectors:
+            kw["q"] = vectors["g"]
+        if set(vectors) - {"g"}:
+            kw["l"], kw["u"] = self._lu()
+        self.solver.update(**kw)
+
+    def solve(self) -> InnerResult:
+        t0 = time.perf_counter()
+        res = self.solver.solve(raise_error=False)
+        t = time.perf_counter() - t0
+        setup, self.setup_time = self.setup_time, 0.0
+        info = res.info
+        status = _STATUS.get(info.status_val, Status.NUMERICAL_ERROR)
+        return InnerResult(x=np.array(res.x), y=np.array(res.y[: self.n_eq]), status=status,
+                           native=f"{info.status} (polish {info.status_polish})",
+                           iterations=int(info.iter), setup_time=setup, solve_time=t)
+
+
+def solve(lcp, *, tol, max_iter=None, warm_start=None, formulation=None, accuracy=None,
+          relax=1.0, outer_tol=None, outer_max_iter=200, polish=True, **native) -> BackendResult:
+    """Solve ``lcp`` with OSQP on ``formulation`` (see :mod:`lcpfric.backends.qp`).
+
+    ``max_iter`` limits OSQP's ADMM iterations per QP; ``outer_tol``/``outer_max_iter`` and
+    ``relax`` (ω) control the fixed point; ``native`` goes to ``OSQP.setup``.
+    """
+    return solve_with(
+        lambda qp, eps, mi: Inner(qp, eps, mi, native), lcp, backend="osqp", tol=tol,
+        max_iter=max_iter, warm_start=warm_start, formulation=formulation, accuracy=accuracy,
+        relax=relax, outer_tol=outer_tol, outer_max_iter=outer_max_iter, polish=polish,
+        settings_key=(repr(sorted(native.items())),),
+    )
