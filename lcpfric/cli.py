@@ -46,9 +46,40 @@ def _solve(args) -> int:
     return 0 if sol.found else 1
 
 
+def _check_run_args(args) -> None:
+    """Reject bad ``run`` arguments before any work (InputError/BackendNotFound: status 2)."""
+    import math
+    import os
+    import tempfile
+
+    from .backends import BACKENDS, available_backends
+    from .errors import BackendNotFound, InputError
+
+    if args.refine < 1:
+        raise InputError(f"--refine: must be an integer ≥ 1, got {args.refine}")
+    if args.lambda1 is not None and not (math.isfinite(args.lambda1) and args.lambda1 > 0):
+        raise InputError(f"--lambda1: must be a finite number > 0, got {args.lambda1}")
+    installed = available_backends()
+    if args.backend not in installed:
+        entry = BACKENDS.get(args.backend)
+        why = ("not installed" + (f" (`pip install 'lcpfric[{entry.extra}]'`)"
+                                  if entry.extra else "")) if entry else "unknown"
+        raise BackendNotFound(f"--backend: {args.backend!r} is {why}; installed backends: "
+                              f"{', '.join(installed)}")
+    if args.out is not None:
+        try:
+            os.makedirs(args.out, exist_ok=True)
+            with tempfile.TemporaryFile(dir=args.out):
+                pass
+        except OSError as exc:
+            why = exc.strerror or str(exc)
+            raise InputError(f"--out: cannot write to {args.out!r} ({why})") from None
+
+
 def _run(args) -> int:
     from . import scenes
 
+    _check_run_args(args)
     return scenes.run_cli(args)
 
 

@@ -1,0 +1,299 @@
+"""Example 1 of the paper: an elastic layer on a half-plane under a periodic tangential force.
+
+The layer (thickness ``a``) is pressed on the half-plane by a uniform pressure ``P₀`` and
+loaded by a concentrated tangential force ``Q = λ P₀ a`` (direction +x) on its top at
+``x = 0``; λ goes ``0 → λ₁ (A) → −λ₁ (B) → λ₁ (C)`` (paper §4, Fig. 7; FORMULATION.md §6),
+with Comninou & Barber (1983) as the closed-form reference for an infinite layer.
+
+Modelling choices, and why:
+
+* **Both bodies are finite elements** (plane strain Q1, :mod:`lcpfric.fem`). The half-plane
+  is a large block (half-width and depth ``block·a``), fixed on its bottom and held in x
+  on its sides. Its closed-form surface compliance (Flamant) would remove the block's
+  truncation but not the layer's, would pair a point-force influence function with the
+  layer's lumped nodal forces (a different discretisation on each side of the interface)
+  and would bypass the FE pipeline the paper itself used; the block's truncation error is
+  measured instead (``studies/layer_convergence.py``) and is negligible at the default size.
+* **Truncation by the far field.** The infinite configuration at λ = 0 is a uniform state:
+  ``σ_yy = −P₀`` everywhere, ``ε_xx = 0``, hence ``σ_xx = −ν/(1 − ν) P₀`` (plane strain) in
+  both bodies and no interface shear. The truncated model carries exactly these tractions on
+  its cut boundaries: the pressure ``ν/(1 − ν) P₀`` on the layer's two ends and ``P₀`` on the
+  half-plane's top beyond the layer (what the rest of the layer presses on it), and the block's
+  side rollers and fixed bottom are compatible with ``u_x = 0``. So at λ = 0 the model is
+  the infinite solution itself (uniform ``P₀``, zero shear, to round-off) and only the
+  perturbation due to ``Q``, which decays away from ``x = 0``, sees the truncation. Free
+  layer ends instead carry a corner singularity with shear near ``μp`` that slips
+  spuriously as λ grows.
+* **Rigid-body unknowns** ``x, y, rz`` (about the point of load, ``(0, a)``): the layer is
+  held only by contact and friction, as in the paper; its global equilibrium is part of the
+  LCP (eq. (35)–(36)).
+* **Mesh** (matching nodes on the interface, :func:`lcpfric.fem.pair_nodes`): spacing
+  ``a/4`` on ``|x| ≤ 2a`` (where the slip zones lie, C&B: 0.4a … 1.44a) growing
+  geometrically to the layer's ends at ``±half_length·a``, 38 intervals in all; two element
+  rows through the layer; the half-plane block shares the interface nodes and grows from the
+  interface spacing by 1.3 per element outward and downward. ``refine = N`` splits every
+  interval of the layer into ``N`` (meshes nested on the interface), so the interface has
+  ``38 N + 1`` contact nodes (39 by default, as in the paper), and starts the block's grading
+  from the refined spacing (its element count grows like ``N log N``, not ``N²``). The paper's
+  element counts (72 + 128) cannot both hold on tensor-product grids with node-to-node
+  pairing (72 is not a multiple of 38 columns); this mesh has 76 quads in the layer and, with
+  the larger block that bounds the truncation error, 936 in the half-plane.
+* **Layer length** ``±16a`` and block ``80a`` by default. The truncation error decays only
+  algebraically: the net force ``Q`` passes into the half-plane, whose surface strain falls
+  off like ``1/|x|``, and the sticking layer follows it out to its ends. At 153 contact nodes
+  the first-slip λ moves by −0.7 % from ``±16a`` to ``±8a`` but by only +0.07 % to ``±32a``
+  (``studies/results/layer_convergence.md``); at ``±8a`` and 381 nodes the layer's end node
+  even slips first (λ ≈ 1.56), an artefact of the cut that ``±16a`` removes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .. import fem
+from ..errors import InputError
+from ..loads import LoadHistory
+from ..problem import ContactProblem
+from ..sensitivity import NodeStatus
+
+__all__ = ["LayerScene", "LayerResult", "layer", "run", "summarize", "reload_threshold",
+           "LAMBDA1", "PAPER", "COMNINOU_BARBER"]
+
+LAMBDA1 = 2.353  # paper §4, Example 1
+#: Published values (paper §4 Example 1; Comninou & Barber 1983 as quoted there).
+PAPER = dict(first_slip=2.054, zone_A=(-1.5, -0.5), back_slip=-2.057, zone_B=(0.5, 1.5),
+             reload_slip=None, reload_threshold=3.051)
+COMNINOU_BARBER = dict(first_slip=2.03, zone_A=(-1.4445, -0.4), back_slip=None,
+                       zone_B=(0.4039, 1.4391), reload_slip="none (threshold 3.1 > λ₁)",
+                       reload_threshold=3.1)
+
+_ZONE, _H, _OUTER, _GROWTH = 2.0, 0.25, 11, 1.3  # in units of a; see the module docstring
+
+
+@dataclass(frozen=True, eq=False)
+class LayerScene:
+    """The problem, its load history, the first increment and what describes the model.
+
+    ``x`` is the contact nodes' position in units of ``a`` (the pair order of ``problem``),
+    ``measure`` their tributary length (traction = force / measure).
+    """
+
+    problem: ContactProblem
+    history: LoadHistory
+    first_increment: float
+    a: float
+    P0: float
+    mu: float
+    x: np.ndarray
+    measure: np.ndarray
+    quads: tuple[int, int]
+    params: dict
+
+
+def _outer_growth(length: float, h: float, n: int) -> float:
+    """The growth g with ``h g + h g² + … + h gⁿ = length`` (g = 1 when ``n h ≥ length``)."""
+    if n * h >= length:
+        return 1.0
+    return brentq(lambda g: h * g * (g**n - 1) / (g - 1) - length, 1.0 + 1e-12, 10.0)
+
+
+def _split(s: np.ndarray, n: int) -> np.ndarray:
+    """Every interval of ``s`` split into ``n`` equal parts."""
+    t = np.linspace(0.0, 1.0, n + 1)[:-1]
+    return np.concatenate([s[:-1, None] + t * np.diff(s)[:, None], s[-1:, None]], axis=None)
+
+
+def _grids(half_length: float, block: float, refine: int):
+    """Coordinates in units of a: layer x, block x, layer y, block y (module docstring)."""
+    g = _outer_growth(half_length - _ZONE, _H, _OUTER)
+    out = _H * np.cumsum(g ** np.arange(1, _OUTER + 1))
+    out *= (half_length - _ZONE) / out[-1]
+    right = np.concatenate([np.linspace(0.0, _ZONE, int(round(_ZONE / _H)) + 1), _ZONE + out])
+    x_layer = _split(np.concatenate([-right[:0:-1], right]), refine)
+    last = x_layer[-1] - x_layer[-2]
+    ext = half_length + fem.graded(block - half_length, last * _GROWTH, _GROWTH)[1:]
+    x_block = np.concatenate([-ext[::-1], x_layer, ext])
+    y_block = -fem.graded(block, _H / refine, _GROWTH)[::-1]
+    return x_layer, x_block, np.linspace(0.0, 1.0, 2 * refine + 1), y_block
+
+
+def layer(*, refine: int = 1, lambda1: float = LAMBDA1, mu: float = 0.5, E: float = 200000.0,
+          nu: float = 0.3, a: float = 1.0, P0: float = 1.0, half_length: float = 16.0,
+          block: float = 80.0, name: str = "layer") -> LayerScene:
+    """Build Example 1 (see the module docstring for every modelling choice).
+
+    Parameters
+    ----------
+    refine : int ≥ 1
+        Every mesh interval is split into ``refine`` parts (``38·refine + 1`` contact nodes).
+    lambda1 : float > 0
+        The load amplitude λ₁ = Q₁/(P₀a) of the history ``0 → λ₁ → −λ₁ → λ₁``.
+    mu, E, nu : friction coefficient and material of both bodies (paper: 0.5, 200000, 0.3).
+    a, P0 : layer thickness and pressure (the results in units of ``a`` and ``P₀`` do not
+        depend on them; defaults 1).
+    half_length : the layer spans ``|x| ≤ half_length·a`` (> 2).
+    block : the half-plane block's half-width and depth in units of ``a`` (> half_length).
+
+    Returns
+    -------
+    LayerScene
+        ``problem`` (preload: the pressures; load pattern: ``Q`` per unit λ, eq. (56)),
+        ``history`` and ``first_increment = 0.01 λ₁`` (the paper's), with the node positions.
+    """
+    if not (isinstance(refine, int | np.integer) and refine >= 1):
+        raise InputError(f"refine: must be an integer ≥ 1, got {refine!r}")
+    for nm, v in dict(lambda1=lambda1, E=E, a=a, P0=P0).items():
+        if not (np.isfinite(v) and v > 0):
+            raise InputError(f"{nm}: must be finite and > 0, got {v!r}")
+    if not (np.isfinite(mu) and mu >= 0):
+        raise InputError(f"mu: must be finite and ≥ 0, got {mu!r}")
+    if not (half_length > _ZONE and block > half_length):
+        raise InputError(f"half_length, block: need {_ZONE} < half_length < block, got "
+                         f"{half_length!r}, {block!r}")
+    xl, xb, yl, yb = (a * s for s in _grids(half_length, block, int(refine)))
+    m_layer = fem.block(xl, yl)
+    m_half = fem.block(xb, yb)
+    top = m_half.boundaries["top"]
+    mid = m_half.p[0, m_half.facets[:, top]].mean(axis=0)
+    inside = np.abs(mid) < half_length * a
+    m_half = m_half.with_boundaries({"contact": top[inside], "outside": top[~inside]})
+    lay = fem.Body("layer", m_layer, E, nu, rigid=("x", "y", "rz"), rigid_center=(0.0, a))
+    half = fem.Body("half-plane", m_half, E, nu, supports=[
+        fem.Support("bottom", "xy"), fem.Support("left", "x"), fem.Support("right", "x")])
+    model = fem.ContactModel([lay, half], [
+        fem.ContactPair("layer", "bottom", "half-plane", "contact", mu, name="interface")])
+    side = nu / (1.0 - nu) * P0  # the infinite layer's σ_xx at λ = 0 (module docstring)
+    preload = [fem.Pressure("layer", "top", P0), fem.Pressure("layer", "left", side),
+               fem.Pressure("layer", "right", side), fem.Pressure("half-plane", "outside", P0)]
+    tops = lay.boundary_nodes("top")
+    load_node = int(tops[np.argmin(np.abs(m_layer.p[0, tops]))])
+    Q = fem.LoadPattern([fem.NodalForce("layer", (load_node,), (P0 * a, 0.0))], name="Q")
+    problem = model.problem(preload=preload, scaled=Q, name=name)
+    region = model.regions[0]
+    return LayerScene(
+        problem=problem, history=LoadHistory([0.0, lambda1, -lambda1, lambda1]),
+        first_increment=0.01 * lambda1, a=a, P0=P0, mu=mu, x=region.x[:, 0] / a,
+        measure=region.measure, quads=(m_layer.t.shape[1], m_half.t.shape[1]),
+        params=dict(refine=int(refine), lambda1=lambda1, mu=mu, E=E, nu=nu, a=a, P0=P0,
+                    half_length=half_length, block=block))
+
+
+# ----------------------------------------------------------------------------- results
+@dataclass(frozen=True, eq=False)
+class LayerResult:
+    """What the paper reports about one followed history (λ in units of ``P₀a``, x in ``a``).
+
+    ``first_slip``: λ at which slip starts on loading; ``back_slip``: on unloading;
+    ``reload_slip``: on reloading (None: no slip). ``zone_A/B/C``: the slip zone ``(x₁, x₂)``
+    during the last step before A, B and C (None: no slip), each end midway between the
+    outermost slipping node and its sticking neighbour (so within half a spacing).
+    """
+
+    scene: LayerScene
+    path: object
+    first_slip: float | None
+    back_slip: float | None
+    reload_slip: float | None
+    zone_A: tuple[float, float] | None
+    zone_B: tuple[float, float] | None
+    zone_C: tuple[float, float] | None
+    steps: tuple[int, ...]
+    time: float
+
+
+def _slipping(step) -> np.ndarray:
+    return np.array([s in (NodeStatus.SLIP_PLUS, NodeStatus.SLIP_MINUS) for s in step.status])
+
+
+def _onset(path, seg: int) -> float | None:
+    prev = None
+    for s in path.steps:
+        if s.segment == seg and _slipping(s).any():
+            return prev.load if prev is not None else s.load - s.increment
+        prev = s
+    return None
+
+
+def _zone(x: np.ndarray, path, seg: int) -> tuple[float, float] | None:
+    last = [s for s in path.steps if s.segment == seg][-1]
+    slip = _slipping(last)
+    if not slip.any():
+        return None
+    order = np.argsort(x)
+    xs, ss = x[order], slip[order]
+    i, j = np.flatnonzero(ss)[[0, -1]]
+    lo = 0.5 * (xs[i] + xs[i - 1]) if i > 0 else xs[i]
+    hi = 0.5 * (xs[j] + xs[j + 1]) if j + 1 < xs.size else xs[j]
+    return float(lo), float(hi)
+
+
+def summarize(scene: LayerScene, path) -> LayerResult:
+    """The paper's quantities of ``path`` (a :func:`~lcpfric.stepper.follow` of ``scene``)."""
+    n = len(path.history.segments)
+    return LayerResult(
+        scene=scene, path=path, first_slip=_onset(path, 0), back_slip=_onset(path, 1),
+        reload_slip=_onset(path, 2), zone_A=_zone(scene.x, path, 0),
+        zone_B=_zone(scene.x, path, 1), zone_C=_zone(scene.x, path, 2),
+        steps=tuple(sum(1 for s in path.steps if s.segment == j) for j in range(n)),
+        time=float(sum(s.solve_time for s in path.steps)))
+
+
+def _one_blas_thread():
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # optional: without it BLAS keeps its own thread count
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
+def run(scene: LayerScene, backend="lemke", *, lambda1: float | None = None, tol=1e-10,
+        **native) -> LayerResult:
+    """Follow the scene's history (or the same history with amplitude ``lambda1``)."""
+    from ..stepper import follow
+
+    hist, h0 = scene.history, scene.first_increment
+    if lambda1 is not None:
+        if not (np.isfinite(lambda1) and lambda1 > 0):
+            raise InputError(f"lambda1: must be finite and > 0, got {lambda1!r}")
+        hist, h0 = LoadHistory([0.0, lambda1, -lambda1, lambda1]), 0.01 * lambda1
+    with _one_blas_thread():  # many small dense LUs: threads only cost on a busy machine
+        path = follow(scene.problem, hist, backend, first_increment=h0, tol=tol, **native)
+    return summarize(scene, path)
+
+
+def reload_threshold(scene: LayerScene, backend="lemke", *, lo: float | None = None,
+                     hi: float | None = None, rtol: float = 1e-4, **native):
+    """The smallest λ₁ for which slip occurs on reloading, by bisection over λ₁ (each trial
+    a whole history ``0 → λ₁ → −λ₁ → λ₁``). Returns ``(λ₁, trials)``, ``trials`` a list of
+    ``(λ₁, slips on reloading)``.
+
+    The bracket starts at ``lo`` (default the scene's λ₁, which must not slip on reloading)
+    and ``hi`` (default ``1.5 lo``, raised toward the gross-sliding limit ``μ·(2·half_length)``
+    until reloading slips).
+    """
+    limit = scene.mu * 2.0 * scene.params["half_length"]
+    lo = scene.params["lambda1"] if lo is None else lo
+    trials = []
+
+    def slips(lam):
+        res = run(scene, backend, lambda1=lam, **native)
+        trials.append((lam, res.reload_slip is not None))
+        return trials[-1][1]
+
+    if slips(lo):
+        raise InputError(f"lo: reloading already slips at λ₁ = {lo:g}; give a smaller lo")
+    cap = 0.95 * limit
+    hi = min(1.5 * lo if hi is None else hi, cap)
+    while not slips(hi):
+        if hi >= cap:
+            raise InputError(f"no slip on reloading below 0.95 of the gross-sliding limit "
+                             f"λ = {limit:g}")
+        lo, hi = hi, min(1.5 * hi, cap)
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if slips(mid) else (mid, hi)
+    return hi, trials

@@ -1,0 +1,234 @@
+"""Example 1 (layer on a half-plane under a periodic tangential force) against the paper and
+Comninou & Barber (1983), as quoted in the paper's §4: first slip at λ = 2.054 (C&B 2.03) on
+x < 0; stick on unloading until λ = −2.057, then back slip on x > 0; no slip on reloading;
+reload threshold λ₁ = 3.051 (C&B 3.1)."""
+
+import contextlib
+import os
+import signal
+import warnings
+
+import numpy as np
+import pytest
+from conftest import options_of, tol_of
+
+import lcpfric
+from lcpfric.cli import main
+from lcpfric.errors import InputError
+from lcpfric.scenes import SCENES
+from lcpfric.scenes.layer import COMNINOU_BARBER, PAPER, layer, reload_threshold, run
+from lcpfric.scenes.report import backend_rows, comparison_rows, event_rows
+from lcpfric.sensitivity import NodeStatus
+
+
+@pytest.fixture(scope="module")
+def paper():
+    sc = layer()
+    return sc, run(sc)
+
+
+@pytest.fixture(scope="module", params=[1, 2], ids=["39-nodes", "77-nodes"])
+def refined(request):
+    sc = layer(refine=request.param)
+    return sc, run(sc)
+
+
+def _slip_nodes(res, seg):
+    """Node indices slipping during any step of segment ``seg``, and their statuses."""
+    out = {}
+    for s in res.path.steps:
+        if s.segment == seg:
+            for i, st in enumerate(s.status):
+                if st in (NodeStatus.SLIP_PLUS, NodeStatus.SLIP_MINUS):
+                    out.setdefault(i, set()).add(st)
+    return out
+
+
+def test_mesh_sizes_and_paper_interface():
+    assert "layer" in SCENES
+    for r in (1, 2, 3):
+        sc = layer(refine=r)
+        assert sc.problem.k == 38 * r + 1  # 39 contact nodes at refine 1, as the paper
+        assert sc.quads[0] == 38 * r * 2 * r  # 38r columns, 2r rows through the layer
+        assert sc.problem.m == 3  # the layer's rigid x, y, rotation
+        # nested refinement: the coarse interface nodes are a subset of the finer ones
+        assert np.isin(np.round(layer().x, 12), np.round(sc.x, 12)).all()
+    sc = layer()
+    assert np.allclose(np.sort(sc.x), -np.sort(sc.x)[::-1], atol=1e-12)  # mirror symmetric
+    assert 0.0 in np.round(sc.x, 12)  # a node under the load
+    assert np.allclose(sc.measure.sum(), 2 * sc.params["half_length"] * sc.a, rtol=1e-12)
+
+
+def test_preload_is_the_infinite_layer_state(paper):
+    """At λ = 0 the infinite layer has p = P₀ and no shear; the far-field tractions on the
+    cut boundaries make the truncated model reproduce it exactly (to round-off)."""
+    sc, res = paper
+    st = res.path.steps[0]
+    p, q = st.P / sc.measure, st.S_T / sc.measure
+    # round-off: the flexibility B has condition number ≈ 2e6, so forces carry ≈ 2e6·ε ≈
+    # 5e-10 relative error per solve step; 1e-7 leaves margin and is 10⁶ below the pressure
+    # changes that Q produces (order P₀)
+    assert np.abs(p / sc.P0 - 1).max() < 1e-7
+    assert np.abs(q).max() < 1e-7 * sc.P0
+    assert all(s is NodeStatus.STICK for s in st.status)
+
+
+def test_equilibrium_of_the_layer_at_A(paper):
+    """The layer is held only by the interface: ΣS_T = −Q, ΣP = P₀·(length) (its top)."""
+    sc, res = paper
+    A = [s for s in res.path.steps if s.segment == 0][-1]
+    lam = res.path.history.knots[1]
+    assert A.load == pytest.approx(lam, abs=1e-12)
+    # round-off of the LCP solution (its certificate is 1e-10 relative)
+    assert abs(A.S_T.sum() + lam * sc.P0 * sc.a) < 1e-8 * sc.P0 * sc.a
+    assert abs(A.P.sum() - 2 * sc.params["half_length"] * sc.a * sc.P0) < 1e-8 * A.P.sum()
+    # Coulomb's law: slipping nodes on the cone, the rest inside it
+    slip = np.array([s in (NodeStatus.SLIP_PLUS, NodeStatus.SLIP_MINUS) for s in A.status])
+    assert slip.any()
+    assert np.allclose(np.abs(A.S_T[slip]), sc.mu * A.P[slip], rtol=1e-9)  # round-off
+    assert np.all(np.abs(A.S_T) <= sc.mu * A.P * (1 + 1e-9))
+
+
+def test_event_sequence_has_the_papers_character(refined):
+    sc, res = refined
+    assert res.path.complete
+    # stick at first: nothing slips before the first-slip load, which is well after 0
+    assert res.first_slip > 0.5 * res.path.history.knots[1]
+    # forward slip (the layer moving along +Q) on x < 0 only, during loading
+    fwd = _slip_nodes(res, 0)
+    assert fwd and all(sc.x[i] < 0 for i in fwd)
+    assert all(v == {NodeStatus.SLIP_PLUS} for v in fwd.values())
+    # unloading: stick until λ ≈ −2.05, then back slip on x > 0 only
+    back = _slip_nodes(res, 1)
+    assert back and all(sc.x[i] > 0 for i in back)
+    assert all(v == {NodeStatus.SLIP_MINUS} for v in back.values())
+    assert -2.15 < res.back_slip < -1.95  # paper −2.057 (mesh-dependent; see the next test)
+    # "back slip occurs at a higher load than the first forward slip" (residual friction)
+    assert abs(res.back_slip) > res.first_slip
+    # no slip on reloading to λ₁
+    assert res.reload_slip is None and not _slip_nodes(res, 2)
+    # slip zones at A and B within a spacing (a/4 at refine 1) of C&B's
+    h = 0.25 / sc.params["refine"]
+    assert np.allclose(res.zone_A, COMNINOU_BARBER["zone_A"], atol=h)
+    assert np.allclose(res.zone_B, COMNINOU_BARBER["zone_B"], atol=h)
+
+
+def test_paper_mesh_matches_the_papers_event_loads(paper):
+    """On 39 contact nodes, first slip and back-slip onset against the paper's 2.054 and
+    −2.057. The meshes differ (tensor grid here, the paper's is unknown), and halving the
+    spacing moves these loads by 0.6 % (studies/results/layer_convergence.md), so two
+    different 39-node meshes can be expected to agree to about that: 1 %."""
+    _, res = paper
+    assert res.first_slip == pytest.approx(PAPER["first_slip"], rel=0.01)
+    assert res.back_slip == pytest.approx(PAPER["back_slip"], rel=0.01)
+    assert res.steps[2] <= 2  # reloading: the paper took 2 steps, no event inside
+
+
+def test_reload_threshold_near_comninou_barber(paper):
+    sc, _ = paper
+    thr, trials = reload_threshold(sc, rtol=1e-3)
+    # the issue's goal, 2 % of C&B's 3.1 (the paper's own value is 1.6 % below it)
+    assert thr == pytest.approx(COMNINOU_BARBER["reload_threshold"], rel=0.02)
+    slips = dict(trials)
+    below = max(v for v, s in slips.items() if not s)
+    above = min(v for v, s in slips.items() if s)
+    assert below < thr <= above and above - below <= 1e-3 * above  # a real bracket
+    assert run(sc, lambda1=1.01 * thr).reload_slip is not None  # slips just above
+
+
+def test_tables(paper):
+    sc, res = paper
+    rows = event_rows(res)
+    onsets = [r for r in rows if r["event"].startswith("stick →")]
+    assert onsets[0]["λ"] == pytest.approx(res.first_slip) and onsets[0]["x/a"] < 0
+    comp = {r["quantity"]: r for r in comparison_rows(res, threshold=3.0)}
+    assert comp["first slip λ (loading)"]["paper"] == 2.054
+    assert comp["reload threshold λ₁"]["Comninou & Barber"] == 3.1
+
+
+# ------------------------------------------------------------------------------ backends
+# QP backends at high accuracy, certified at the tolerances of tests/conftest.py. Event loads
+# come from the ratio test on the identified basis, so a backend that identifies the right
+# bases reproduces Lemke's loads to the certificate scale (≤ 1e-7): 1e-6. SCS stops at a
+# coarser residual; 1e-2 still keeps the order of the closest events (0.03 apart here).
+DLAMBDA = {"qpsolvers:scs": 1e-2}
+# Measured failure (the backend's, not the scene's): through qpsolvers (a new Clarabel
+# solver per QP, no warm start) the Tresca fixed point does not converge in 200 QPs at a
+# segment end. Native clarabel, cvxpy and HiGHS pass since the converged QP point is
+# polished onto its active set.
+FAILS = {"qpsolvers:clarabel": "Tresca fixed point: no convergence in 200 QPs"}
+
+
+@contextlib.contextmanager
+def _time_limit(seconds: int):
+    """Fail, rather than hang, when a backend's path does not finish (SIGALRM, Unix)."""
+    def stop(signum, frame):
+        raise TimeoutError(f"no result in {seconds} s")
+
+    old = signal.signal(signal.SIGALRM, stop)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+
+
+def test_qp_backends_reproduce_lemkes_events(paper, qp_backend, request):
+    if qp_backend in FAILS:
+        request.applymarker(pytest.mark.xfail(strict=True, raises=lcpfric.SolveFailed,
+                                              reason=FAILS[qp_backend]))
+    sc, ref = paper
+    # the slowest backend took 10 s (cvxpy, to fail) on a busy 2-core machine: 30 s is 3×
+    with warnings.catch_warnings(), _time_limit(30):
+        warnings.simplefilter("ignore")  # solver banners and warm-start notices
+        res = run(sc, qp_backend, tol=tol_of(qp_backend).solve, **options_of(qp_backend))
+    row = backend_rows(ref, {qp_backend: res})[1]  # row 0 is Lemke's, the reference
+    assert row["same_sequence"] == "yes"
+    assert row["max_dlambda"] < DLAMBDA.get(qp_backend, 1e-6)
+
+
+# ---------------------------------------------------------------------------- command line
+def test_cli_writes_the_report(tmp_path, capsys):
+    out = tmp_path / "layer"
+    assert main(["run", "layer", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "first slip λ (loading)" in printed and "stick → slip+" in printed
+    for fn in ("report.md", "pressure.png", "shear.png", "slip_zones.png"):
+        assert (out / fn).stat().st_size > 0
+    text = (out / "report.md").read_text(encoding="utf-8")
+    for fn in ("pressure.png", "shear.png", "slip_zones.png"):
+        assert f"({fn})" in text
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["run", "layer", "--refine", "-1"], "--refine"),
+    (["run", "layer", "--refine", "0"], "--refine"),
+    (["run", "layer", "--backend", "nonesuch"], "nonesuch"),
+    (["run", "layer", "--lambda1", "-1"], "--lambda1"),
+    (["run", "nonesuch"], "unknown"),
+])
+def test_cli_bad_arguments_exit_2(argv, words, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert words in err and err.count("\n") == 1  # one clear line
+
+
+def test_cli_unwritable_out_exits_2(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["run", "layer", "--out", os.path.join(blocker, "sub")]) == 2
+    assert "--out" in capsys.readouterr().err
+
+
+def test_bad_scene_parameters():
+    with pytest.raises(InputError, match="refine"):
+        layer(refine=0)
+    with pytest.raises(InputError, match="half_length"):
+        layer(half_length=1.5)
+    with pytest.raises(InputError, match="half_length"):
+        layer(half_length=20.0, block=10.0)
+    with pytest.raises(InputError, match="mu"):
+        layer(mu=-0.1)
+    with pytest.raises(InputError, match="lambda1"):
+        run(layer(), lambda1=-1.0)
