@@ -63,7 +63,7 @@ def _pow2(x: np.ndarray) -> np.ndarray:
     return np.exp2(np.round(np.log2(x)))
 
 
-def _equilibrate(lcp: LCP, sweeps: int = 8) -> _Scaled:
+def _equilibrate(lcp: LCP, sweeps: int = 3) -> _Scaled:
     """Scale ``w`` and ``z`` (powers of 2, so the scaling adds no rounding).
 
     With the block layout of eq. (43), by physical dimension first: the displacement-like
@@ -88,10 +88,10 @@ def _equilibrate(lcp: LCP, sweeps: int = 8) -> _Scaled:
                 dz[b.slice(blk)] = U
     A = np.abs(M)
     for _ in range(sweeps):
-        rmax = (A * (dw[None, :] / dz[:, None])).max(axis=1)
+        rmax = (A * dw[None, :]).max(axis=1) / dz
         rmax[rmax == 0] = 1.0
         dz = dz * _pow2(np.sqrt(rmax))
-        cmax = (A * (dw[None, :] / dz[:, None])).max(axis=0)
+        cmax = (A / dz[:, None]).max(axis=0) * dw
         cmax[cmax == 0] = 1.0
         dw = dw / _pow2(np.sqrt(cmax))
     return _Scaled(np.asfortranarray(M * (dw[None, :] / dz[:, None])), r / dz, dw, dz)

@@ -176,9 +176,9 @@ def solve(
     rng = np.random.default_rng(seed)
     opts = dict(cap_iter=cap_iter, check_every=check_every, refactor_tol=refactor_tol,
                 pivot_tol=pivot_tol, rng=rng, tol=tol, art_rule=artificial_leaves_on_tie)
-    with blas_limit(blas_threads if n >= _THREADS_FROM_N else None):
-        sc, B, status, it, msg, extras = _attempts(lcp, basis, factor, d, scale, mixed,
-                                                   crash_start, opts)
+    opts["threads"] = blas_threads if n >= _THREADS_FROM_N else None
+    sc, B, status, it, msg, extras = _attempts(lcp, basis, factor, d, scale, mixed,
+                                               crash_start, opts)
     return _result(lcp, sc, B, status, it, msg, extras, t0)
 
 
@@ -239,8 +239,12 @@ def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts):
                                               extras):
         sc = _unit_rhs(sc)
         dd = (d if sc.keep is None else d[sc.keep]) / sc.dz
-        o = opts if budget is None else {**opts, "cap_iter": min(opts["cap_iter"], budget)}
-        B, status, it, msg = _run(sc, basis=b, factor=fac, d=dd, **o)
+        o = dict(opts)
+        threads = o.pop("threads")
+        if budget is not None:
+            o["cap_iter"] = min(o["cap_iter"], budget)
+        with blas_limit(threads):  # the pivots are BLAS-2; the crash's LUs are not pinned
+            B, status, it, msg = _run(sc, basis=b, factor=fac, d=dd, **o)
         it_total += it
         extras["attempts"].append(dict(start=label, mixed=sc.keep is not None,
                                        status=status.value, pivots=it))
