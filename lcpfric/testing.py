@@ -14,7 +14,9 @@ that equilibrium can balance.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
+import signal
 
 import numpy as np
 
@@ -22,7 +24,7 @@ from .errors import InputError
 from .lcp import LCP
 from .problem import ContactProblem
 
-__all__ = ["random_friction_problem", "enumerate_lcp"]
+__all__ = ["random_friction_problem", "enumerate_lcp", "time_limit"]
 
 
 def _flexibility(k: int, rng: np.random.Generator, coupling: float):
@@ -130,3 +132,19 @@ def enumerate_lcp(lcp: LCP, *, tol: float = 1e-9) -> list[tuple[np.ndarray, np.n
             w, z = lcp.point_from_basis(basis, np.maximum(x, 0.0))
             out.append((w, z))
     return out
+
+
+@contextlib.contextmanager
+def time_limit(seconds: int):
+    """Raise ``TimeoutError`` in the block after ``seconds`` (SIGALRM, Unix, main thread):
+    a backend whose path does not finish is then recorded or failed, not waited for."""
+    def stop(signum, frame):
+        raise TimeoutError(f"no result in {seconds} s")
+
+    old = signal.signal(signal.SIGALRM, stop)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)

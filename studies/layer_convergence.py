@@ -17,10 +17,8 @@ backends), writing ``studies/results/layer_convergence.{csv,md}``.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
 import platform
-import signal
 import time
 import warnings
 
@@ -30,6 +28,7 @@ import pandas as pd
 import lcpfric
 from lcpfric.scenes.layer import COMNINOU_BARBER, layer, reload_threshold, run
 from lcpfric.scenes.report import backend_rows, markdown_table
+from lcpfric.testing import time_limit
 
 OUT = os.path.join(os.path.dirname(__file__), "results")
 CB = COMNINOU_BARBER
@@ -68,21 +67,6 @@ def one(case: dict) -> dict:
 BACKEND_SECONDS = 120  # per backend; the slowest that finishes takes about 1 s
 
 
-@contextlib.contextmanager
-def _time_limit(seconds: int):
-    """Record a backend whose path does not finish as such, instead of waiting (SIGALRM)."""
-    def stop(signum, frame):
-        raise TimeoutError(f"no result in {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, stop)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
-
-
 def backends() -> list[dict]:
     sc = layer()
     ref = run(sc, "lemke")
@@ -91,7 +75,7 @@ def backends() -> list[dict]:
         if name == "lemke":
             continue
         try:
-            with warnings.catch_warnings(), _time_limit(BACKEND_SECONDS):
+            with warnings.catch_warnings(), time_limit(BACKEND_SECONDS):
                 warnings.simplefilter("ignore")
                 others[name] = run(sc, name, tol=1e-8, accuracy="high")
         except lcpfric.LcpfricError as exc:  # "step j: the solve at λ = … failed (why)"

@@ -3,9 +3,7 @@ Comninou & Barber (1983), as quoted in the paper's §4: first slip at λ = 2.054
 x < 0; stick on unloading until λ = −2.057, then back slip on x > 0; no slip on reloading;
 reload threshold λ₁ = 3.051 (C&B 3.1)."""
 
-import contextlib
 import os
-import signal
 import warnings
 
 import numpy as np
@@ -19,6 +17,7 @@ from lcpfric.scenes import SCENES
 from lcpfric.scenes.layer import COMNINOU_BARBER, PAPER, layer, reload_threshold, run
 from lcpfric.scenes.report import backend_rows, comparison_rows, event_rows
 from lcpfric.sensitivity import NodeStatus
+from lcpfric.testing import time_limit
 
 
 @pytest.fixture(scope="module")
@@ -159,28 +158,13 @@ DLAMBDA = {"qpsolvers:scs": 1e-2}
 FAILS = {"qpsolvers:clarabel": "Tresca fixed point: no convergence in 200 QPs"}
 
 
-@contextlib.contextmanager
-def _time_limit(seconds: int):
-    """Fail, rather than hang, when a backend's path does not finish (SIGALRM, Unix)."""
-    def stop(signum, frame):
-        raise TimeoutError(f"no result in {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, stop)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
-
-
 def test_qp_backends_reproduce_lemkes_events(paper, qp_backend, request):
     if qp_backend in FAILS:
         request.applymarker(pytest.mark.xfail(strict=True, raises=lcpfric.SolveFailed,
                                               reason=FAILS[qp_backend]))
     sc, ref = paper
     # the slowest backend took 10 s (cvxpy, to fail) on a busy 2-core machine: 30 s is 3×
-    with warnings.catch_warnings(), _time_limit(30):
+    with warnings.catch_warnings(), time_limit(30):
         warnings.simplefilter("ignore")  # solver banners and warm-start notices
         res = run(sc, qp_backend, tol=tol_of(qp_backend).solve, **options_of(qp_backend))
     row = backend_rows(ref, {qp_backend: res})[1]  # row 0 is Lemke's, the reference

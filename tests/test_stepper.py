@@ -4,6 +4,7 @@ import itertools
 
 import numpy as np
 import pytest
+from brute import brute
 
 import lcpfric
 from lcpfric import springs
@@ -15,26 +16,6 @@ from lcpfric.solution import BackendResult, Status
 from lcpfric.stepper import follow
 
 CYCLE = LoadHistory([0, 1, -1, 1])  # loading, unloading through zero, reloading
-
-
-def brute(lcp, *, tol, max_iter=None, warm_start=None):
-    """Every complementary basis in turn (n ≤ 12): the first with x ≥ 0, else the one
-    with the least negative basic value (round-off at degenerate points)."""
-    best = None
-    for bits in itertools.product([False, True], repeat=lcp.n):
-        b = np.array(bits)
-        C = lcp.basis_matrix(b)
-        if np.linalg.cond(C) > 1e12:
-            continue
-        x = np.linalg.solve(C, lcp.r)
-        if best is None or x.min() > best[1].min():
-            best = (b, x)
-        if x.min() >= 0.0:
-            break
-    if best is not None and best[1].min() >= -1e-12 * max(1.0, np.abs(best[1]).max()):
-        w, _ = lcp.point_from_basis(best[0], np.maximum(best[1], 0.0))
-        return BackendResult(w=w, status=Status.SOLVED, basis=best[0])  # z = M w + r
-    return BackendResult(w=np.zeros(lcp.n), status=Status.INFEASIBLE)
 
 
 # ------------------------------------------------------------ an independent reference path
