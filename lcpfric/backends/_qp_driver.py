@@ -1,0 +1,239 @@
+"""The driver of the QP backends: the outer fixed point, warm starts, and the polish onto
+the LCP's active set (see :mod:`lcpfric.backends.qp` for the method and the options)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .._threads import blas_limit
+from ..errors import InputError
+from ..lcp import LCP
+from ..solution import BackendResult, Status
+from .qp import ACCURACY, FORMULATIONS, STALL, Direct, NonConvex, QPState, Saxce, Tresca
+
+__all__ = ["solve_with", "guess_basis", "polish"]
+
+
+# --------------------------------------------------------------------------- polishing
+def guess_basis(lcp: LCP, w: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """The complementary basis an approximate ``(w, z)`` points to (``True``: ``w_i`` basic).
+
+    Decided per node, not per pair, so that the basis matrix stays nonsingular at open nodes
+    (FORMULATION.md §5): contact if ``P > D_n``; slip one way if ``D_T+ − T+ > 0`` (then
+    ``D_T+`` and ``T−`` are basic), the other way if ``D_T− − T− > 0`` (``T+`` and ``D_T−``),
+    else stick (``T+`` and ``T−``); ``q+`` and ``V−`` basic where ``q ≥ 0``, else ``q−`` and
+    ``V+``. A plain LCP (no blocks) uses ``w_i > z_i``.
+    """
+    if lcp.blocks is None:
+        return w > z
+    b = lcp.blocks
+    P, Tp, DTm, qp_, qm = (w[b.slice(i)] for i in range(5))
+    Dn, DTp, Tm = (z[b.slice(i)] for i in range(3))
+    sp_, sm = DTp - Tp, DTm - Tm
+    plus = (sp_ > 0) & (sp_ >= sm)
+    minus = ~plus & (sm > 0)
+    q = qp_ - qm
+    return np.concatenate([P > Dn, ~plus, minus, q >= 0, q < 0])
+
+
+def polish(lcp: LCP, w: np.ndarray, z: np.ndarray):
+    """Solve ``C x = r`` on the basis :func:`guess_basis` identifies: the exact solution when
+    the approximate one has the right active set (what OSQP's polishing does for a QP, here
+    for the LCP itself). Returns ``(w, z, basis)``, or None if the basis matrix is singular.
+    """
+    basis = guess_basis(lcp, w, z)
+    try:
+        x = np.linalg.solve(lcp.basis_matrix(basis), lcp.r)
+    except np.linalg.LinAlgError:
+        return None
+    if not np.all(np.isfinite(x)):
+        return None
+    w2, z2 = lcp.point_from_basis(basis, x)
+    return w2, z2, basis
+
+
+# --------------------------------------------------------------------------- the driver
+def _formulation(lcp: LCP, formulation, warm_start):
+    name = formulation
+    if name is None:
+        prob = lcp.problem
+        name = "tresca" if prob is not None and np.any(prob.mu > 0) else "direct"
+    if name not in FORMULATIONS:
+        raise InputError(f"formulation: {name!r} is not one of {FORMULATIONS}")
+    if name == "direct":
+        return Direct(lcp)
+    prev = getattr(warm_start, "w", None)
+    if prev is not None and np.shape(prev) != (lcp.n,):
+        prev = None  # a solution of another problem: start cold
+    if name == "tresca":
+        P0 = None if prev is None else np.asarray(prev)[lcp.blocks.slice(0)]
+        return Tresca(lcp, P0)
+    if prev is None:
+        return Saxce(lcp)
+    f = lcp.problem.forces((np.asarray(prev), np.asarray(warm_start.z)))
+    return Saxce(lcp, lcp.problem.mu * np.abs(f.D_T))
+
+
+def solve_with(
+    make_inner,
+    lcp: LCP,
+    *,
+    backend: str,
+    tol: float,
+    max_iter: int | None,
+    warm_start,
+    formulation: str | None,
+    accuracy: str | None,
+    relax: float = 1.0,
+    outer_tol: float | None = None,
+    outer_max_iter: int = 200,
+    polish: bool = True,
+    blas_threads: int | None = 1,
+    settings_key: tuple = (),
+) -> BackendResult:
+    """Run ``formulation`` on ``lcp`` with inner solvers from ``make_inner(qp, eps, max_iter)``.
+
+    ``make_inner`` is the backend's own constructor; the rest is the same for every backend:
+    the formulation, the fixed point and its relaxation, warm start from a previous
+    ``Solution`` (its ``factor`` holds the inner solver), and the mapping back to ``(w, z)``.
+    """
+    if accuracy is not None and accuracy not in ACCURACY:
+        raise InputError(f"accuracy: {accuracy!r} is not one of {tuple(ACCURACY)}")
+    if not 0.0 < relax <= 1.0:
+        raise InputError(f"relax: the under-relaxation ω must be in (0, 1], got {relax}")
+    eps = ACCURACY[accuracy] if accuracy is not None else tol
+    outer_tol = max(tol, eps) if outer_tol is None else outer_tol
+    form = _formulation(lcp, formulation, warm_start)
+    qp = form.qp()
+    key = (backend, form.name, eps, max_iter, settings_key)
+    state = getattr(warm_start, "factor", None)
+    t0 = time.perf_counter()
+    if isinstance(state, QPState) and state.key == key and _same_matrix(state, lcp):
+        inner = state.inner
+        inner.update(**qp.vectors())
+        reused = True
+    else:
+        try:
+            inner = make_inner(qp, eps, max_iter)
+        except NonConvex as exc:
+            n = lcp.n
+            return BackendResult(w=np.zeros(n), status=Status.NONCONVEX, message=str(exc),
+                                 extras=dict(native_status=exc.native, formulation=form.name),
+                                 iterations=dict(outer=0, inner=0),
+                                 solve_time=dict(setup=time.perf_counter() - t0, solve=0.0))
+        reused = False
+    setup = time.perf_counter() - t0
+    run = _Run(lcp, form, inner, eps=eps, outer_tol=outer_tol, relax=relax, polish=polish,
+               limit=1 if form.name == "direct" else outer_max_iter)
+    # numpy's dense work here (gaps, residuals, the polish solve) is small and BLAS-2 bound:
+    # a multi-threaded BLAS on a busy 2-core machine made a 300 × 300 solve 37× slower
+    with blas_limit(blas_threads if lcp.n >= 200 else None):
+        run.loop()
+    return BackendResult(
+        w=run.w if run.w is not None else np.zeros(lcp.n), z=run.z, status=run.status,
+        message=run.message, basis=run.basis,
+        iterations=dict(outer=run.outer, inner=run.inner_it),
+        solve_time=dict(setup=setup + run.setup_t, solve=run.solve_t + run.polish_t),
+        extras=dict(native_status=run.native, formulation=form.name, accuracy=accuracy,
+                    eps=eps, relax=relax, reused_solver=reused, polished=run.basis is not None,
+                    polish_time=run.polish_t, residual_history=run.history),
+        factor=QPState(key=key, problem=lcp.problem, M=lcp.M, inner=inner),
+    )
+
+
+class _Run:
+    """The outer loop: solve, map to ``(w, z)``, check, polish when the active set settles,
+    advance the fixed point."""
+
+    def __init__(self, lcp, form, inner, *, eps, outer_tol, relax, polish, limit):
+        self.lcp, self.form, self.inner = lcp, form, inner
+        self.eps, self.outer_tol, self.relax, self.polish, self.limit = (
+            eps, outer_tol, relax, polish, limit)
+        self.w = self.z = self.basis = None
+        self.status, self.message, self.native = Status.ITERATION_LIMIT, "", ""
+        self.outer = self.inner_it = 0
+        self.setup_t = self.solve_t = self.polish_t = 0.0
+        self.history: list[float] = []
+        self._tried: list[np.ndarray] = []
+
+    def _try_polish(self, better_than: float | None = None) -> bool:
+        """Polish; keep the result if it passes (and, given ``better_than``, improves on
+        that natural residual)."""
+        t0 = time.perf_counter()
+        guess = guess_basis(self.lcp, self.w, self.z)
+        if any(np.array_equal(guess, b) for b in self._tried):
+            return False
+        self._tried.append(guess)
+        out = polish(self.lcp, self.w, self.z)
+        ok = False
+        if out is not None:
+            res = self.lcp.residuals(out[0], out[1])
+            if res.passes(self.outer_tol) and (better_than is None
+                                               or res.natural < better_than):
+                self.w, self.z, self.basis = out
+                ok = True
+        self.polish_t += time.perf_counter() - t0
+        return ok
+
+    def loop(self):
+        form, lcp, last_guess = self.form, self.lcp, None
+        for outer in range(1, self.limit + 1):
+            self.outer = outer
+            res = self.inner.solve()
+            self.solve_t += res.solve_time
+            self.setup_t += res.setup_time
+            self.inner_it += res.iterations
+            self.native = res.native
+            q = -res.y
+            if res.status is not Status.SOLVED:
+                self.status, self.message = res.status, f"inner QP {outer}: {res.native}"
+                if self.w is None and np.all(np.isfinite(res.x)):
+                    self.w, self.z = form.point(res.x, q)
+                return
+            self.w, self.z = form.point(res.x, q)
+            resid = lcp.residuals(self.w, self.z)
+            self.history.append(resid.natural)
+            if resid.passes(self.outer_tol):
+                # converged: the exact point on the same active set, where it is better (the
+                # natural residual can pass while forces are off by residual / flexibility,
+                # e.g. 2e-4 relative at E = 2e5 with 1e-9 passing)
+                if self.polish:
+                    self._try_polish(better_than=resid.natural)
+                self.status = Status.SOLVED
+                return
+            guess = guess_basis(lcp, self.w, self.z)
+            h = self.history
+            # no progress: the best residual of the last STALL QPs is not 1 % below the best
+            # before them (the inner accuracy is the limit, or the fixed point cycles)
+            stalled = len(h) > STALL and min(h[-STALL:]) >= 0.99 * min(h[:-STALL])
+            settled = form.name == "direct" or stalled or (
+                last_guess is not None and np.array_equal(guess, last_guess))
+            if self.polish and settled and self._try_polish():
+                self.status = Status.SOLVED
+                return
+            if form.name == "direct":
+                self.status = Status.SOLVED  # the inner solver's claim; the certificate decides
+                return
+            if stalled:
+                self.status = Status.NOT_CONVERGED
+                self.message = (f"fixed point stalled after {outer} QPs at natural residual "
+                                f"{min(h):.2e} (no progress in {STALL} QPs; inner accuracy "
+                                f"{self.eps:g})")
+                return
+            last_guess = guess
+            self.inner.update(**form.advance(res.x, q, self.relax))
+        self.message = f"fixed point: no convergence in {self.limit} QPs (ω = {self.relax})"
+        if self.polish and self._try_polish():
+            self.status = Status.SOLVED
+
+
+def _same_matrix(state: QPState, lcp: LCP) -> bool:
+    """The inner solver's matrices are those of ``lcp``: same problem object (the convex
+    formulations use only B, A, μ), or an equal ``M`` (direct)."""
+    if state.problem is not lcp.problem:
+        return False
+    if lcp.problem is not None and state.key[1] != "direct":
+        return True
+    return state.M is lcp.M or np.array_equal(state.M, lcp.M)
