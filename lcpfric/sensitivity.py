@@ -95,6 +95,14 @@ def _flex(lcp) -> float:
     return float(max(np.max(np.abs(np.diag(p.B_nn))), np.max(np.abs(np.diag(p.B_tt)))))
 
 
+def _classify(P, DT, p_tol: float, d_tol: float) -> tuple[NodeStatus, ...]:
+    """Open where ``P ≤ p_tol``; else slip± where ``±D_T > d_tol``; else stick."""
+    return tuple(
+        NodeStatus.OPEN if p <= p_tol else NodeStatus.SLIP_PLUS if dt > d_tol
+        else NodeStatus.SLIP_MINUS if dt < -d_tol else NodeStatus.STICK
+        for p, dt in zip(P, DT, strict=True))
+
+
 def node_status(lcp, w, z, *, tol: float = 1e-8) -> tuple[NodeStatus, ...]:
     """Status of each node from the values ``(w, z)`` of an increment solution (see the
     module docstring for the rule and its tolerances)."""
@@ -102,17 +110,7 @@ def node_status(lcp, w, z, *, tol: float = 1e-8) -> tuple[NodeStatus, ...]:
     w, z = np.asarray(w, float), np.asarray(z, float)
     f, d = _scales(lcp, w, z)
     DT = z[k:2 * k] - w[2 * k:3 * k]
-    out = []
-    for i in range(k):
-        if w[i] <= tol * f:
-            out.append(NodeStatus.OPEN)
-        elif DT[i] > tol * d:
-            out.append(NodeStatus.SLIP_PLUS)
-        elif DT[i] < -tol * d:
-            out.append(NodeStatus.SLIP_MINUS)
-        else:
-            out.append(NodeStatus.STICK)
-    return tuple(out)
+    return _classify(w[:k], DT, tol * f, tol * d)
 
 
 def step_status(lcp, basis, x0, dx, h, *, tol: float = 1e-8) -> tuple[NodeStatus, ...]:
@@ -127,17 +125,7 @@ def step_status(lcp, basis, x0, dx, h, *, tol: float = 1e-8) -> tuple[NodeStatus
     DT = zr[k:2 * k] - wr[2 * k:3 * k]
     fr = max(np.max(np.abs(wr[:k])), np.max(np.abs(wr[k:2 * k])))
     d = max(np.max(np.abs(zr[:k])), np.max(np.abs(DT)), fr * _flex(lcp), 1e-300)
-    out = []
-    for i in range(k):
-        if wm[i] <= tol * f:
-            out.append(NodeStatus.OPEN)
-        elif DT[i] > tol * d:
-            out.append(NodeStatus.SLIP_PLUS)
-        elif DT[i] < -tol * d:
-            out.append(NodeStatus.SLIP_MINUS)
-        else:
-            out.append(NodeStatus.STICK)
-    return tuple(out)
+    return _classify(wm[:k], DT, tol * f, tol * d)
 
 
 def basis_status(lcp, basis) -> tuple[NodeStatus, ...]:

@@ -6,6 +6,7 @@ import itertools
 
 import numpy as np
 
+from lcpfric.sensitivity import NodeStatus
 from lcpfric.solution import BackendResult, Status
 
 
@@ -46,3 +47,20 @@ def brute(lcp, *, tol, max_iter=None, warm_start=None):
         w, _ = lcp.point_from_basis(best[0], np.maximum(best[1], 0.0))
         return BackendResult(w=w, status=Status.SOLVED, basis=best[0])  # z = M w + r
     return BackendResult(w=np.zeros(lcp.n), status=Status.INFEASIBLE)
+
+
+def independent_status(prob, sol, h, rel):
+    """Node status from the forces alone, independent of the library's rule: open where P
+    vanishes, slip where |D_T| exceeds ``rel`` times the increment's load displacement
+    (``h`` times the load pattern: slip rates are of that order, round-off ≤ 1e-12)."""
+    f = prob.forces(sol)
+    big = rel * h * max(np.max(np.abs(prob.dF_n)), np.max(np.abs(prob.dF_t)),
+                        np.max(np.abs(prob.dHF)) * np.max(np.abs(prob.B)) if prob.m else 0.0)
+    out = []
+    for P, DT in zip(f.P, f.D_T, strict=True):
+        if P <= 1e-12 * max(1.0, np.max(f.P)):
+            out.append(NodeStatus.OPEN)
+        else:
+            out.append(NodeStatus.SLIP_PLUS if DT > big else
+                       NodeStatus.SLIP_MINUS if DT < -big else NodeStatus.STICK)
+    return tuple(out)

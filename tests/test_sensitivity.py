@@ -4,7 +4,7 @@ import itertools
 
 import numpy as np
 import pytest
-from brute import brute
+from brute import brute, independent_status
 
 import lcpfric
 from lcpfric import springs
@@ -38,19 +38,7 @@ def all_solutions(lcp):
 
 
 def status_after(prob, sol, h):
-    """Independent status rule for an increment of size h: open where P vanishes, slip where
-    |D_T| exceeds 1e-3 of the increment's load displacement (rates are of order |dF|)."""
-    f = prob.forces(sol)
-    big = 1e-3 * h * max(np.max(np.abs(prob.dF_n)), np.max(np.abs(prob.dF_t)),
-                         np.max(np.abs(prob.dHF)) * np.max(np.abs(prob.B)) if prob.m else 0.0)
-    out = []
-    for P, DT in zip(f.P, f.D_T, strict=True):
-        if P <= 1e-12 * max(1.0, np.max(f.P)):
-            out.append(NodeStatus.OPEN)
-        else:
-            out.append(NodeStatus.SLIP_PLUS if DT > big else
-                       NodeStatus.SLIP_MINUS if DT < -big else NodeStatus.STICK)
-    return tuple(out)
+    return independent_status(prob, sol, h, 1e-3)
 
 
 def start_state(step) -> ContactState:

@@ -4,7 +4,7 @@ import itertools
 
 import numpy as np
 import pytest
-from brute import brute
+from brute import brute, independent_status
 
 import lcpfric
 from lcpfric import springs
@@ -20,19 +20,7 @@ CYCLE = LoadHistory([0, 1, -1, 1])  # loading, unloading through zero, reloading
 
 # ------------------------------------------------------------ an independent reference path
 def _status(prob, sol, h):
-    """Open where P vanishes; slip where |D_T| exceeds 1e-2 of the increment's load
-    displacement (slip rates are of order |dF|; round-off is ≤ 1e-12, far below)."""
-    f = prob.forces(sol)
-    big = 1e-2 * h * max(np.max(np.abs(prob.dF_n)), np.max(np.abs(prob.dF_t)),
-                         np.max(np.abs(prob.dHF)) * np.max(np.abs(prob.B)) if prob.m else 0.0)
-    out = []
-    for P, DT in zip(f.P, f.D_T, strict=True):
-        if P <= 1e-12 * max(1.0, np.max(f.P)):
-            out.append(NodeStatus.OPEN)
-        else:
-            out.append(NodeStatus.SLIP_PLUS if DT > big else
-                       NodeStatus.SLIP_MINUS if DT < -big else NodeStatus.STICK)
-    return tuple(out)
+    return independent_status(prob, sol, h, 1e-2)
 
 
 class Reference:
