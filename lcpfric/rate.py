@@ -7,7 +7,7 @@ eq. (57): "different sensitivity matrices D … each a directional derivative").
 ones are those whose basic values stay ≥ 0 for a small positive increment in the loading
 direction ``g``: the solutions of the *rate problem*. Here each node with a choice is given
 its admissible statuses (open, stick, slip+, slip−) and every combination is tried, each by
-a Woodbury update of one factorization; several distinct solutions mean the quasi-static
+a low-rank update of one factorization (:class:`~lcpfric.basis.BasisFactor`); several distinct solutions mean the quasi-static
 path branches, none that it cannot go on without a jump (FORMULATION.md §5).
 """
 
@@ -17,49 +17,14 @@ import itertools
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 
-from .sensitivity import (
-    _NODE_BASIS,
-    _SINGULAR,
-    NodeStatus,
-    SingularBasis,
-    _blocks,
-    _lu_solve_columns,
-    basic_values,
-    physical_rates,
-    signed_mask,
-)
+from .basis import BasisFactor, SingularBasis
+from .sensitivity import _NODE_BASIS, NodeStatus, _blocks, physical_rates, signed_mask
 
 __all__ = ["RateSolution", "rate_solutions", "ActiveSet", "active_set"]
 
-
-def _solve_columns(lcp, basis, U):
-    C = lcp.basis_matrix(basis)
-    lu, piv = sla.lu_factor(C, check_finite=False)
-    d = np.abs(np.diag(lu))
-    if d.min() <= _SINGULAR * max(d.max(), 1e-300):
-        raise SingularBasis(int(np.argmin(d)), "")
-    return _lu_solve_columns((lu, piv), U)
-
-
-def _combo_rates(lcp, basis, g, J, y, Z):
-    """``C⁻¹ g`` on ``basis``, which differs from the base (``J`` columns unit) only in the
-    columns ``J`` where ``w`` is basic: a Woodbury update of ``y = C_base⁻¹ g``, or a fresh
-    LU when the base itself is singular. None where ``C`` is singular."""
-    if y is None:
-        try:
-            return basic_values(lcp, basis, g)[0]
-        except SingularBasis:
-            return None
-    sel = np.flatnonzero(basis[J])
-    if sel.size == 0:
-        return y
-    W = J[sel]
-    cap = np.eye(sel.size) + Z[np.ix_(W, sel)]
-    if np.linalg.cond(cap) > 1e12:
-        return None
-    return y - Z[:, sel] @ np.linalg.solve(cap, y[W])
+_ORDER = (NodeStatus.OPEN, NodeStatus.STICK, NodeStatus.SLIP_PLUS, NodeStatus.SLIP_MINUS)
+_BITS = np.array([_NODE_BASIS[s] for s in _ORDER])  # (P, T+, D_T− basic) per status
 
 
 @dataclass(frozen=True)
@@ -71,46 +36,39 @@ class RateSolution:
     rates: np.ndarray | None  # physical_rates
 
 
-def _candidates(lcp, w, z, atol):
-    """Admissible statuses of each node given which of its values are (near) zero."""
+def _allowed(lcp, w, z, atol) -> np.ndarray:
+    """``(k, 4)`` booleans: which statuses of :data:`_ORDER` each node admits, given which
+    of its values are (near) zero."""
     k, _ = _blocks(lcp)
-    pos_w, pos_z = w > atol, z > atol
-    out = []
-    for i in range(k):
-        a, b, c = i, k + i, 2 * k + i
-        can_closed, can_open = not pos_z[a], not pos_w[a]
-        if pos_w[a] and pos_z[a]:  # not complementary: keep the larger
-            can_closed, can_open = w[a] >= z[a], w[a] < z[a]
-        c_ = []
-        if can_open:
-            c_.append(NodeStatus.OPEN)
-        if can_closed:
-            tp_ok, dtp_ok = not pos_z[b], not pos_w[b]  # T+ basic / D_T+ basic allowed
-            dtm_ok, tm_ok = not pos_z[c], not pos_w[c]  # D_T- basic / T- basic allowed
-            for st, ok in ((NodeStatus.STICK, tp_ok and tm_ok),
-                           (NodeStatus.SLIP_PLUS, dtp_ok and tm_ok),
-                           (NodeStatus.SLIP_MINUS, tp_ok and dtm_ok)):
-                if ok:
-                    c_.append(st)
-            if not c_:  # both slips' values positive (an inexact solution): larger wins
-                dt = z[b] - w[c]
-                c_.append(NodeStatus.SLIP_PLUS if dt >= 0 else NodeStatus.SLIP_MINUS)
-        out.append(c_)
+    pw, pz = w[:3 * k] > atol, z[:3 * k] > atol
+    a, b, c = slice(0, k), slice(k, 2 * k), slice(2 * k, 3 * k)
+    can_closed, can_open = ~pz[a], ~pw[a]
+    both = pw[a] & pz[a]  # not complementary: keep the larger
+    can_closed = np.where(both, w[a] >= z[a], can_closed)
+    can_open = np.where(both, w[a] < z[a], can_open)
+    tp_ok, dtp_ok, dtm_ok, tm_ok = ~pz[b], ~pw[b], ~pz[c], ~pw[c]
+    out = np.column_stack([can_open, can_closed & tp_ok & tm_ok, can_closed & dtp_ok & tm_ok,
+                           can_closed & tp_ok & dtm_ok])
+    stuck = can_closed & ~out[:, 1:].any(axis=1)  # both slips' values positive (inexact)
+    dt = z[b] - w[c]
+    out[:, 2] |= stuck & (dt >= 0)
+    out[:, 3] |= stuck & (dt < 0)
     return out
 
 
-def _basis_from(lcp, statuses, q_sign):
+def _basis_from(lcp, codes, q_sign):
+    """The basis of node statuses ``codes`` (indices into :data:`_ORDER`)."""
     k, m = _blocks(lcp)
     b = np.zeros(lcp.n, bool)
-    for i, st in enumerate(statuses):
-        b[i], b[k + i], b[2 * k + i] = _NODE_BASIS[st]
+    b[:3 * k] = _BITS[codes].T.ravel()
     if m:
         b[3 * k:3 * k + m] = q_sign >= 0
         b[3 * k + m:] = q_sign < 0
     return b
 
 
-def rate_solutions(lcp, w, z, g, *, tol: float = 1e-9, max_combinations: int = 256):
+def rate_solutions(lcp, w, z, g, *, tol: float = 1e-9, max_combinations: int = 256,
+                   factor=None):
     """Every directional solution of the rate problem at ``(w, z)`` for the direction ``g``.
 
     Nodes whose values leave a choice (degenerate pairs, both members ``≤ tol·scale``) are
@@ -119,43 +77,105 @@ def rate_solutions(lcp, w, z, g, *, tol: float = 1e-9, max_combinations: int = 2
     Returns a list of :class:`RateSolution` with distinct physical rates (several: the path
     branches; none: it cannot continue quasi-statically, a jump), or None when the number of
     combinations exceeds ``max_combinations``.
+
+    ``factor``: a :class:`~lcpfric.basis.BasisFactor` of any basis of ``lcp.M`` near these
+    (e.g. the last step's); each combination is then a low-rank update of it.
     """
     k, m = _blocks(lcp)
     w, z, g = (np.asarray(a, float) for a in (w, z, g))
-    atol = tol * max(1.0, np.max(np.abs(w)), np.max(np.abs(z)))
-    cands = _candidates(lcp, w, z, atol)
-    if np.prod([len(c) for c in cands], dtype=float) > max_combinations:
+    atol = tol * max(1.0, np.abs(w).max(), np.abs(z).max())
+    allowed = _allowed(lcp, w, z, atol)
+    counts = allowed.sum(axis=1)
+    if np.prod(counts, dtype=float) > max_combinations:
         return None
     q_sign = w[3 * k:3 * k + m] - w[3 * k + m:] if m else np.zeros(0)
-    zero = (w <= atol) & (z <= atol)
-    multi = [i for i, c in enumerate(cands) if len(c) > 1]
-    if not multi:  # nothing degenerate: the one basis the values give (dx left to the caller)
-        return [RateSolution(_basis_from(lcp, [c[0] for c in cands], q_sign), None, None)]
-    J = np.array([j for i in multi for j in (i, k + i, 2 * k + i)], dtype=int)
-    base = _basis_from(lcp, [c[0] for c in cands], q_sign)
-    base[J] = False  # z basic: unit columns, replaced per combination (Woodbury)
+    first = np.argmax(allowed, axis=1)
+    multi = np.flatnonzero(counts > 1)
+    if not multi.size:  # nothing degenerate: the one basis the values give (dx left to the caller)
+        return [RateSolution(_basis_from(lcp, first, q_sign), None, None)]
+    base = _basis_from(lcp, first, q_sign)
     try:
-        (y,) = basic_values(lcp, base, g)
-        Z = _solve_columns(lcp, base, -lcp.M[:, J] - np.eye(lcp.n)[:, J])
+        F = (factor.with_basis(base) if isinstance(factor, BasisFactor) and factor.M is lcp.M
+             else BasisFactor(lcp, base))
     except SingularBasis:
-        y = Z = None
+        F = None
+    J = (multi[:, None] + k * np.arange(3)).ravel()  # the pairs of the nodes with a choice
+    y = T = None
+    if F is not None:
+        y, T = F.direction(g), F.toggled(J)
+    zero = (w <= atol) & (z <= atol)
+    combos = np.array(list(itertools.product(*(np.flatnonzero(allowed[i]) for i in multi))))
+    bits = _BITS[combos].reshape(len(combos), J.size)  # each combination's basis on J
+    if y is None:  # the base itself is singular: one LU per combination
+        D = [_fresh_rates(lcp, base, J, b, g) for b in bits]
+        ok = np.array([d is not None for d in D])
+        D = np.column_stack([d if d is not None else np.zeros(lcp.n) for d in D])
+    else:
+        D, ok = _combo_rates(y, T, J, bits != base[J])
+    # the sign condition, for every combination at once: signed values that are zero now
+    # must not decrease (rows outside J are signed as in the base; within J, a node's
+    # tangential pairs are signed where it is closed, i.e. where its P is basic)
+    fixed = signed_mask(lcp, base) & zero
+    fixed[J] = False
+    signed_J = np.repeat(bits[:, 0::3], 3, axis=1)
+    signed_J[:, 0::3] = True
+    neg = D < -tol * np.maximum(np.abs(D).max(axis=0), 1e-300)
+    bad = neg[fixed].any(axis=0) | (neg[J].T & signed_J & zero[J]).any(axis=1)
     found: list[RateSolution] = []
-    for statuses in itertools.product(*(cands[i] for i in multi)):
-        full = [c[0] for c in cands]
-        for i, st in zip(multi, statuses, strict=True):
-            full[i] = st
-        basis = _basis_from(lcp, full, q_sign)
-        dx = _combo_rates(lcp, basis, g, J, y, Z)
-        if dx is None:
+    for c in np.flatnonzero(ok & ~bad):
+        basis = base.copy()
+        basis[J] = bits[c]
+        if y is not None and not _well_posed(T, J, bits[c] != base[J]):
             continue
-        check = signed_mask(lcp, basis) & zero
-        if np.any(dx[check] < -tol * max(np.max(np.abs(dx)), 1e-300)):
-            continue
-        rates = physical_rates(lcp, basis, dx)
-        scale = max(np.max(np.abs(rates)), 1e-300)
-        if not any(np.max(np.abs(s.rates - rates)) <= 1e3 * tol * scale for s in found):
-            found.append(RateSolution(basis, dx, rates))
+        rates = physical_rates(lcp, basis, D[:, c])
+        scale = max(np.abs(rates).max(), 1e-300)
+        if not any(np.abs(s.rates - rates).max() <= 1e3 * tol * scale for s in found):
+            found.append(RateSolution(basis, D[:, c], rates))
     return found
+
+
+def _fresh_rates(lcp, base, J, bits, g):
+    basis = base.copy()
+    basis[J] = bits
+    try:
+        return BasisFactor(lcp, basis).solve(g)
+    except SingularBasis:
+        return None
+
+
+def _capacitance(T, J, m):
+    """The Woodbury capacitance matrices ``I + T[J_s, s]`` of the exchanged subsets ``s``
+    (rows of ``m``, 0/1 over ``J``), padded to ``|J|`` by identity rows."""
+    A = m[..., :, None] * T[J][None] * m[..., None, :]
+    A += np.eye(J.size)
+    return A
+
+
+def _combo_rates(y, T, J, toggled):
+    """``C⁻¹ g`` on every combination at once (columns of ``D``), from ``y = C_base⁻¹ g``
+    and ``T`` (:meth:`BasisFactor.toggled`), ``toggled[c]`` the pairs of ``J`` combination
+    ``c`` exchanges: the Woodbury formula, all capacitance systems in one batch. ``ok[c]``
+    False where the batch solve found the basis exactly singular."""
+    m = toggled.astype(float)
+    A = _capacitance(T, J, m)
+    rhs = (m * y[J])[..., None]
+    ok = np.ones(len(m), dtype=bool)
+    try:
+        t = np.linalg.solve(A, rhs)[..., 0]
+    except np.linalg.LinAlgError:  # some are singular: one by one
+        t = np.zeros(m.shape)
+        for c in range(len(m)):
+            try:
+                t[c] = np.linalg.solve(A[c], rhs[c])[:, 0]
+            except np.linalg.LinAlgError:
+                ok[c] = False
+    return y[:, None] - T @ t.T, ok
+
+
+def _well_posed(T, J, toggled) -> bool:
+    """A combination's basis is not so ill-conditioned (capacitance ``cond > 1e12``) that
+    its rates mean nothing."""
+    return bool(np.linalg.cond(_capacitance(T, J, toggled.astype(float))) <= 1e12)
 
 
 @dataclass(frozen=True)
@@ -178,7 +198,7 @@ def active_set(lcp, w, z, g=None, *, tol: float = 1e-9) -> ActiveSet:
     """
     k, m = _blocks(lcp)
     w, z = np.asarray(w, float), np.asarray(z, float)
-    atol = tol * max(1.0, np.max(np.abs(w)), np.max(np.abs(z)))
+    atol = tol * max(1.0, np.abs(w).max(), np.abs(z).max())
     deg = (w <= atol) & (z <= atol)
     branches = -1
     if g is not None:
@@ -187,6 +207,6 @@ def active_set(lcp, w, z, g=None, *, tol: float = 1e-9) -> ActiveSet:
             branches = len(sols)
             if sols:
                 return ActiveSet(sols[0].basis, deg, atol, branches)
-    cands = _candidates(lcp, w, z, atol)
+    first = np.argmax(_allowed(lcp, w, z, atol), axis=1)
     q_sign = w[3 * k:3 * k + m] - w[3 * k + m:] if m else np.zeros(0)
-    return ActiveSet(_basis_from(lcp, [c[0] for c in cands], q_sign), deg, atol, branches)
+    return ActiveSet(_basis_from(lcp, first, q_sign), deg, atol, branches)

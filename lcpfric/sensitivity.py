@@ -30,20 +30,16 @@ the rates ``dx/dλ`` for the slip direction and to the midpoint values for open/
 from __future__ import annotations
 
 import enum
-import warnings
 
 import numpy as np
-import scipy.linalg as sla
 
+from .basis import BasisFactor, SingularBasis
 from .errors import InputError
 
 __all__ = [
     "NodeStatus", "node_status", "step_status", "basis_status", "signed_mask",
     "basic_values", "SingularBasis", "ratio_test", "canonical_point", "physical_rates",
 ]
-
-_SINGULAR = 1e-13  # |U_ii| / max |U_jj| below which an LU pivot counts as zero
-
 
 class NodeStatus(enum.Enum):
     """Contact status of one node during a load step."""
@@ -80,9 +76,9 @@ def _scales(lcp, w, z):
     k, _ = _blocks(lcp)
     P, Tp = w[:k], w[k:2 * k]
     mu = lcp.problem.mu if lcp.problem is not None else np.zeros(k)
-    f = max(np.max(np.abs(P)), np.max(np.abs(Tp - mu * P)), 1e-300)
+    f = max(np.abs(P).max(), np.abs(Tp - mu * P).max(), 1e-300)
     DT = z[k:2 * k] - w[2 * k:3 * k]
-    d = max(np.max(np.abs(z[:k])), np.max(np.abs(DT)), np.max(np.abs(lcp.r[:2 * k])),
+    d = max(np.abs(z[:k]).max(), np.abs(DT).max(), np.abs(lcp.r[:2 * k]).max(),
             f * _flex(lcp), 1e-300)
     return f, d
 
@@ -92,15 +88,20 @@ def _flex(lcp) -> float:
     p = lcp.problem
     if p is None:
         return 0.0
-    return float(max(np.max(np.abs(np.diag(p.B_nn))), np.max(np.abs(np.diag(p.B_tt)))))
+    cached = p.__dict__.get("_flex")  # a cache on the frozen problem (its data never change)
+    if cached is None:
+        cached = float(max(np.abs(np.diag(p.B_nn)).max(), np.abs(np.diag(p.B_tt)).max()))
+        p.__dict__["_flex"] = cached
+    return cached
+
+
+_BY_CODE = (NodeStatus.STICK, NodeStatus.OPEN, NodeStatus.SLIP_PLUS, NodeStatus.SLIP_MINUS)
 
 
 def _classify(P, DT, p_tol: float, d_tol: float) -> tuple[NodeStatus, ...]:
     """Open where ``P ≤ p_tol``; else slip± where ``±D_T > d_tol``; else stick."""
-    return tuple(
-        NodeStatus.OPEN if p <= p_tol else NodeStatus.SLIP_PLUS if dt > d_tol
-        else NodeStatus.SLIP_MINUS if dt < -d_tol else NodeStatus.STICK
-        for p, dt in zip(P, DT, strict=True))
+    code = np.where(P <= p_tol, 1, np.where(DT > d_tol, 2, np.where(DT < -d_tol, 3, 0)))
+    return tuple(_BY_CODE[c] for c in code.tolist())
 
 
 def node_status(lcp, w, z, *, tol: float = 1e-8) -> tuple[NodeStatus, ...]:
@@ -123,8 +124,8 @@ def step_status(lcp, basis, x0, dx, h, *, tol: float = 1e-8) -> tuple[NodeStatus
     f, _ = _scales(lcp, wm, zm)
     wr, zr = lcp.point_from_basis(basis, dx)
     DT = zr[k:2 * k] - wr[2 * k:3 * k]
-    fr = max(np.max(np.abs(wr[:k])), np.max(np.abs(wr[k:2 * k])))
-    d = max(np.max(np.abs(zr[:k])), np.max(np.abs(DT)), fr * _flex(lcp), 1e-300)
+    fr = max(np.abs(wr[:k]).max(), np.abs(wr[k:2 * k]).max())
+    d = max(np.abs(zr[:k]).max(), np.abs(DT).max(), fr * _flex(lcp), 1e-300)
     return _classify(wm[:k], DT, tol * f, tol * d)
 
 
@@ -157,20 +158,13 @@ def signed_mask(lcp, basis) -> np.ndarray:
     return mask
 
 
-class SingularBasis(ArithmeticError):
-    """A basis matrix ``C`` that cannot be factorized; ``index`` is the pair whose column
-    is (numerically) dependent on the others."""
-
-    def __init__(self, index: int, label: str):
-        super().__init__(f"basis matrix singular at {label}")
-        self.index, self.label = index, label
-
-
 def basic_values(lcp, basis, *rhs, factor=None) -> tuple[np.ndarray, ...]:
     """``C⁻¹ v`` for each right-hand side ``v`` (e.g. ``r₀`` and ``g``), one LU of ``C``.
 
     ``factor``: a backend's factorization of this very basis (``Solution.factor`` with a
-    ``solve`` method, for the same ``M`` and basis); then no LU is needed.
+    ``solve`` method, for the same ``M`` and basis), or a
+    :class:`~lcpfric.basis.BasisFactor` of any basis of the same ``M`` (updated to this
+    one); then no LU is needed (or only when the bases are far apart).
 
     Raises
     ------
@@ -180,16 +174,9 @@ def basic_values(lcp, basis, *rhs, factor=None) -> tuple[np.ndarray, ...]:
     if (factor is not None and hasattr(factor, "solve") and getattr(factor, "M", None) is lcp.M
             and factor.basis is not None and np.array_equal(factor.basis, basis)):
         return tuple(factor.solve(np.column_stack(rhs)).T)
-    C = lcp.basis_matrix(basis)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", sla.LinAlgWarning)  # singularity is checked below
-        lu, piv = sla.lu_factor(C, check_finite=False)
-    d = np.abs(np.diag(lu))
-    if d.min() <= _SINGULAR * max(d.max(), 1e-300):
-        _, _, vt = np.linalg.svd(C)
-        i = int(np.argmax(np.abs(vt[-1])))
-        raise SingularBasis(i, lcp.blocks.label(i, "w" if basis[i] else "z"))
-    return tuple(_lu_solve_columns((lu, piv), np.column_stack(rhs)).T)
+    if isinstance(factor, BasisFactor) and factor.M is lcp.M:
+        return tuple(factor.with_basis(basis).solve(np.column_stack(rhs)).T)
+    return tuple(BasisFactor(lcp, basis).solve(np.column_stack(rhs)).T)
 
 
 def ratio_test(x0, dx, mask, *, rtol: float = 1e-12) -> tuple[float, int | None]:
@@ -200,7 +187,7 @@ def ratio_test(x0, dx, mask, *, rtol: float = 1e-12) -> tuple[float, int | None]
     zero. Returns ``(inf, None)`` when no value decreases.
     """
     x0, dx = np.asarray(x0, float), np.asarray(dx, float)
-    cut = rtol * max(np.max(np.abs(dx)), 1e-300)
+    cut = rtol * max(np.abs(dx).max(), 1e-300)
     cand = np.flatnonzero(np.asarray(mask, bool) & (dx < -cut))
     if cand.size == 0:
         return float("inf"), None
@@ -239,12 +226,3 @@ def physical_rates(lcp, basis, dx) -> np.ndarray:
     P, S = w[:k], w[k:2 * k] - mu * w[:k]
     return np.concatenate([P, S, z[:k], z[k:2 * k] - w[2 * k:3 * k],
                            w[3 * k:3 * k + m] - w[3 * k + m:]])
-
-
-def _lu_solve_columns(lu_piv, U):
-    """Column by column: a multi-column ``getrs`` can hit a slow threaded path in OpenBLAS
-    on small matrices, single vectors do not."""
-    out = np.empty_like(U, dtype=float)
-    for j in range(U.shape[1]):
-        out[:, j] = sla.lu_solve(lu_piv, U[:, j], check_finite=False)
-    return out

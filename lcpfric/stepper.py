@@ -35,11 +35,13 @@ import numpy as np
 
 from ._threads import blas_limit
 from .backends import solve
+from .basis import BasisFactor
 from .errors import InputError, SolveFailed
 from .loads import LoadHistory
 from .path import Change, Event, EventKind, Failure, Path, Step
 from .rate import active_set, rate_solutions
 from .sensitivity import (
+    _NODE_BASIS,
     NodeStatus,
     SingularBasis,
     basic_values,
@@ -76,6 +78,15 @@ class _Run:
         self.steps: list[Step] = []
         self.prev_sol = None
         self.iters, self.time, self.nsolves = 0, 0.0, 0
+        self.predict = False
+        self.factor = None  # BasisFactor of the last basis factorized
+        self.basis = None  # the last step's basis
+
+    def factor_for(self, lcp, basis):
+        """A :class:`~lcpfric.basis.BasisFactor` of ``basis``, updated from the last one."""
+        if self.factor is None or self.factor.M is not lcp.M:
+            return BasisFactor(lcp, basis)
+        return self.factor.with_basis(basis)
 
     def lcp(self, state, load):
         return self.problem.lcp(state, load)
@@ -102,6 +113,7 @@ class _Run:
             q=state.q, iterations=self.iters, solve_time=self.time, solves=self.nsolves,
             breakdown=breakdown,
         ))
+        self.basis = np.asarray(basis, bool)
         self.iters, self.time, self.nsolves = 0, 0.0, 0
 
 
@@ -125,16 +137,20 @@ def _start_on(lcp0, basis, g, w0, z0, length, tol, factor=None):
     increment (``x₀ = C⁻¹r₀`` feasible and equal to it, within ``max(1e-8, 100 tol)``: the
     state is only as exact as the solve that made it) and stays feasible for a positive
     increment; None otherwise. Raises SingularBasis."""
-    x0, dx = basic_values(lcp0, basis, lcp0.r, g, factor=factor)
+    if isinstance(factor, BasisFactor) and factor.M is lcp0.M:
+        factor = factor.with_basis(basis)
+        x0, dx = factor.solve(lcp0.r), factor.direction(g)
+    else:
+        x0, dx = basic_values(lcp0, basis, lcp0.r, g, factor=factor)
     mask = signed_mask(lcp0, basis)
-    scale = max(1.0, np.max(np.abs(x0))) * max(1e-8, 100 * tol)
+    scale = max(1.0, np.abs(x0).max()) * max(1e-8, 100 * tol)
     if np.any(x0[mask] < -scale):
         return None
     k = lcp0.blocks.k
     w, z = canonical_point(lcp0, basis, x0)
     dt = (z[k:2 * k] - w[2 * k:3 * k])
-    if (np.max(np.abs(w[:2 * k] - w0[:2 * k])) > scale
-            or np.max(np.abs(z[:k] - z0[:k])) > scale or np.max(np.abs(dt)) > scale):
+    if (np.abs(w[:2 * k] - w0[:2 * k]).max() > scale
+            or np.abs(z[:k] - z0[:k]).max() > scale or np.abs(dt).max() > scale):
         return None  # another solution of the same LCP: not the state we are at
     h_ev, idx = ratio_test(x0, dx, mask)
     if h_ev <= 1e-12 * length:
@@ -160,17 +176,102 @@ def _rate_breakdown(lcp0, sols, w0, z0, atol):
     return None
 
 
+def _with_node(basis, k, i, status):
+    b = basis.copy()
+    b[i], b[k + i], b[2 * k + i] = _NODE_BASIS[status]
+    return b
+
+
+def _after_event(basis, k, idx, label):
+    """The bases the event's pivot leads to: node ``idx``'s blocking pair exchanged, i.e.
+    the node in each status the blocking variable predicts (a closing node: stick first)."""
+    return [_with_node(basis, k, idx % k, st) for st in _EXPECTED[label.split("[")[0]]]
+
+
+def _at_reversal(basis, k):
+    """Guesses at a segment's start: the last basis, then its slipping nodes stuck."""
+    if basis is None:
+        return []
+    slipping = basis[:k] & (~basis[k:2 * k] | basis[2 * k:3 * k])
+    stuck = basis.copy()
+    stuck[k:2 * k][slipping] = True
+    stuck[2 * k:3 * k][slipping] = False
+    return [basis, stuck] if slipping.any() else [basis]
+
+
+def _predicted(run, lcp0, guesses, sols, g, w0, z0, length):
+    """``(basis, start, factor)`` of the first guess that holds (:func:`_start_on`), the
+    unique rate-problem solution last; None if none does."""
+    if sols is not None and len(sols) == 1 and sols[0].dx is not None:
+        guesses = [*guesses, sols[0].basis]
+    for basis in guesses:
+        try:
+            F = run.factor_for(lcp0, basis)
+            start = _start_on(lcp0, basis, g, w0, z0, length, run.tol, factor=F)
+        except SingularBasis:
+            continue
+        if start is not None:
+            return basis, start, F
+    return None
+
+
+def _trial(run, state, lam, sgn, g, lcp0, w0, z0, sols, h_try, length, min_inc,
+           on_breakdown):
+    """The backend's solve at a trial increment, halved until its basis holds at the start
+    (FORMULATION.md §5). Returns ``(basis, start, h_try, breakdown, sol, lcp_t)`` with
+    ``start`` None for a jump found by the shrinking trial, or ``("stop", event)``."""
+    problem, tol, breakdown = run.problem, run.tol, None
+    while True:
+        lcp_t = run.lcp(state, lam + sgn * h_try)
+        sol = run.solve(lcp_t, lam + sgn * h_try)
+        basis = sol.basis if sol.basis is not None else active_set(
+            lcp_t, sol.w, sol.z, g).basis
+        own = sol.factor if getattr(sol.factor, "basis", None) is not None and \
+            np.array_equal(sol.factor.basis, basis) else None
+        try:
+            start = _start_on(lcp0, basis, g, w0, z0, length, tol,
+                              factor=own or run.factor_for(lcp0, basis))
+        except SingularBasis as exc:
+            start, singular = None, exc
+        else:
+            singular = None
+        if start is not None:
+            return basis, start, h_try, breakdown, sol, lcp_t
+        if sols is not None and len(sols) >= 1:  # the directional basis of step 1
+            try:
+                start = _start_on(lcp0, sols[0].basis, g, w0, z0, length, tol,
+                                  factor=run.factor_for(lcp0, sols[0].basis))
+            except SingularBasis:
+                start = None
+            if start is not None:  # the trial was beyond an event: do not offer it again
+                return sols[0].basis, start, 0.0, breakdown, sol, lcp_t
+        if singular is not None:
+            ev = Event(EventKind.SINGULAR_BASIS, (int(singular.index % problem.k),),
+                       pair=singular.label, message=str(singular))
+            if on_breakdown == "stop":
+                return "stop", ev
+            breakdown = ev
+        if h_try <= min_inc * length:
+            ev = Event(EventKind.JUMP, (), message=f"the trial increment shrank to "
+                       f"{h_try:.3g} with no basis valid at the start of the step")
+            if on_breakdown == "stop":
+                return "stop", ev
+            return basis, None, h_try, ev, sol, lcp_t
+        h_try = 0.5 * h_try
+
+
 def _sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
-    problem, tol = run.problem, run.tol
+    problem, tol, k = run.problem, run.tol, run.problem.k
     sgn = 1.0 if b > a else -1.0
     g = sgn * run.g
     lam, h_prev, length = a, h0, abs(b - a)
+    guesses = _at_reversal(run.basis, k) if run.predict else []
     while abs(b - lam) > 1e-14 * max(1.0, abs(b)):
         h_rem = abs(b - lam)
         lcp0 = run.lcp(state, lam)
         w0, z0 = _zero_point(problem, state)
-        atol0 = 1e-9 * max(1.0, np.max(w0), np.max(z0))
-        sols = rate_solutions(lcp0, w0, z0, g, tol=1e-9)
+        atol0 = 1e-9 * max(1.0, w0.max(), z0.max())
+        sols = rate_solutions(lcp0, w0, z0, g, tol=1e-9, factor=run.factor)
         breakdown = None if sols is None else _rate_breakdown(lcp0, sols, w0, z0, atol0)
         if breakdown is not None and on_breakdown == "stop":
             return state, breakdown
@@ -185,57 +286,35 @@ def _sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
                 EventKind.SEGMENT_END if end else EventKind.INCREMENT),
                 sol.basis if sol.basis is not None else np.zeros(lcp1.n, bool),
                 node_status(lcp1, sol.w, sol.z), state, breakdown)
-            lam = lam1
+            lam, guesses = lam1, []
             continue
-        h_try = min(h_prev, h_rem)
-        while True:
-            lcp_t = run.lcp(state, lam + sgn * h_try)
-            sol = run.solve(lcp_t, lam + sgn * h_try)
-            basis = sol.basis if sol.basis is not None else active_set(
-                lcp_t, sol.w, sol.z, g).basis
-            try:
-                start = _start_on(lcp0, basis, g, w0, z0, length, tol, factor=sol.factor)
-            except SingularBasis as exc:
-                start, singular = None, exc
-            else:
-                singular = None
-            if start is not None:
-                x0, dx, mask, h_ev, idx = start
-                break
-            if sols is not None and len(sols) >= 1:  # the directional basis of step 1
-                start = _start_on(lcp0, sols[0].basis, g, w0, z0, length, tol)
-                if start is not None:
-                    basis = sols[0].basis
-                    x0, dx, mask, h_ev, idx = start
-                    h_try = 0.0  # the trial was beyond an event: do not offer it again
-                    break
-            if singular is not None:
-                ev = Event(EventKind.SINGULAR_BASIS, (int(singular.index % problem.k),),
-                           pair=singular.label, message=str(singular))
-                if on_breakdown == "stop":
-                    return state, ev
-                breakdown = ev
-            if h_try <= min_inc * length:
-                ev = Event(EventKind.JUMP, (), message=f"the trial increment shrank to "
-                           f"{h_try:.3g} with no basis valid at the start of the step")
-                if on_breakdown == "stop":
-                    return state, ev
-                breakdown = ev
-                break
-            h_try = 0.5 * h_try
+        found = None
+        if breakdown is None and run.predict:
+            found = _predicted(run, lcp0, guesses, sols, g, w0, z0, length)
+        if found is not None:
+            basis, start, run.factor = found
+            h_try = 0.0
+        else:
+            out = _trial(run, state, lam, sgn, g, lcp0, w0, z0, sols, min(h_prev, h_rem),
+                         length, min_inc, on_breakdown)
+            if isinstance(out[0], str):
+                return state, out[1]
+            basis, start, h_try, bd, sol, lcp_t = out
+            breakdown = bd or breakdown
         if start is None:  # a jump found by the shrinking trial: take the trial's solution
             lam1 = lam + sgn * h_try
             state = problem.advance(state, sol, lam1)
             run.record(seg, lam1, sgn * h_try, Event(EventKind.INCREMENT), basis,
                        node_status(lcp_t, sol.w, sol.z), state, breakdown)
-            lam = lam1
+            lam, guesses = lam1, []
             continue
+        x0, dx, mask, h_ev, idx = start
         h = min(h_ev, h_rem)
         end = h >= h_rem * (1 - 1e-12)
         lam1 = b if end else lam + sgn * h
         h = abs(lam1 - lam)
-        lcp1 = run.lcp(state, lam1)
-        atol = 1e-9 * max(1.0, np.max(np.abs(x0)))
+        lcp1 = lcp0.with_rhs(lcp0.r + h * g)  # = run.lcp(state, lam1): r is linear in λ
+        atol = 1e-9 * max(1.0, np.abs(x0).max())
         w1, z1 = canonical_point(lcp1, basis, x0 + h * dx, atol=atol)
         if not lcp1.residuals(w1, z1).passes(tol):
             s1 = run.solve(lcp1, lam1)
@@ -243,11 +322,12 @@ def _sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
         status = step_status(lcp0, basis, x0, dx, h)
         state = problem.advance(state, (w1, z1), lam1)
         if end:
-            ev = Event(EventKind.SEGMENT_END)
+            ev, guesses = Event(EventKind.SEGMENT_END), []
         else:
             label = lcp0.blocks.label(idx, "w" if basis[idx] else "z")
-            ev = Event(EventKind.STATUS_CHANGE, (int(idx % problem.k),), pair=label,
+            ev = Event(EventKind.STATUS_CHANGE, (int(idx % k),), pair=label,
                        expected=_EXPECTED[label.split("[")[0]])
+            guesses = _after_event(basis, k, idx, label) if run.predict else []
         run.record(seg, lam1, sgn * h, ev, basis, status, state, breakdown)
         lam, h_prev = lam1, max(h, h_try) if h > 0 else h_prev
     return state, None
@@ -288,7 +368,8 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
            first_increment: float | None = None, tol: float = 1e-10,
            on_failure: str = "raise", increments: int | None = None,
            on_breakdown: str = "continue", min_increment: float = 1e-9,
-           blas_threads: int | None = 1, max_steps: int = 10_000, **native) -> Path:
+           blas_threads: int | None = 1, max_steps: int = 10_000, predict: bool | None = None,
+           **native) -> Path:
     """Follow ``history`` on ``problem`` and return the :class:`~lcpfric.Path`.
 
     Returns a :class:`~lcpfric.path.Path` (see :mod:`lcpfric.path`); for example::
@@ -329,6 +410,10 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
     max_steps : int
         A path longer than this is recorded as a failure (a backend whose solutions never
         yield a usable basis would otherwise crawl on in minimal increments).
+    predict : bool, optional
+        Take each step's basis from the last event's pivot (see the module docstring)
+        before asking the backend. Default: for ``"lemke"``, whose warm-started solve makes
+        that very pivot; off for the other backends, so that each finds its own basis.
     blas_threads : int or None
         BLAS threads while following (through threadpoolctl, when installed). The many
         small factorizations of a path run fastest on one thread; multithreaded LU of a
@@ -355,6 +440,7 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
     name = backend if isinstance(backend, str) else getattr(backend, "__name__", "custom")
     run = _Run(problem, history, backend, tol, native)
     run.max_steps = int(max_steps)
+    run.predict = bool(backend == "lemke") if predict is None else bool(predict)
     failure = stopped = None
     with blas_limit(blas_threads):
         try:

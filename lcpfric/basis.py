@@ -1,0 +1,187 @@
+"""Factorizations of complementary basis matrices that follow a path of bases.
+
+A sensitivity path visits a sequence of complementary bases of one ``M``, each differing
+from the last in a pair or three (one node's status). :class:`BasisFactor` keeps one LU of a
+*base* basis matrix ``C₀`` and reaches every nearby basis ``C`` by a Woodbury update of the
+columns where the two differ: with ``J`` those columns and ``Y = C₀⁻¹ (C − C₀)[:, J]``,
+
+    C⁻¹ v = x − Y S⁻¹ x[J],   x = C₀⁻¹ v,   S = I + Y[J, :].
+
+Column ``j`` of ``C`` is ``e_j`` (``z_j`` basic) or ``−M[:, j]`` (``w_j`` basic), so the
+difference is ``±(e_j + M[:, j])`` and its image under ``C₀⁻¹`` is computed once per base and
+cached. A solve costs one LU solve plus O(n·|J|); a change of basis costs O(|J|³) plus one LU
+solve per column never seen before. When ``|J|`` exceeds ``max_rank`` or ``S`` is
+ill-conditioned (``rcond(S) < 1e-10``, where the update would lose accuracy) the basis is
+refactorized from scratch, and a basis whose own LU has a pivot below ``1e-13`` of the
+largest raises :class:`~lcpfric.sensitivity.SingularBasis` naming the dependent pair.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import scipy.linalg as sla
+from scipy.linalg.lapack import dgecon, dgetrf, dgetrs
+
+from .errors import InputError
+
+__all__ = ["BasisFactor", "SingularBasis"]
+
+_SINGULAR = 1e-13  # |U_ii| / max |U_jj| below which an LU pivot counts as zero
+_RCOND = 1e-10  # rcond of the capacitance matrix below which the basis is refactorized
+
+
+class SingularBasis(ArithmeticError):
+    """A basis matrix ``C`` that cannot be factorized; ``index`` is the pair whose column
+    is (numerically) dependent on the others."""
+
+    def __init__(self, index: int, label: str):
+        super().__init__(f"basis matrix singular at {label}")
+        self.index, self.label = index, label
+
+
+class _Base:
+    """One LU of ``C₀`` and the cache of ``C₀⁻¹ Δ_j``, ``Δ_j`` the change of column ``j`` when
+    its pair is exchanged (``±(e_j + M[:, j])``)."""
+
+    def __init__(self, lcp, basis: np.ndarray):
+        self.lcp, self.M, self.basis = lcp, lcp.M, basis
+        C = lcp.basis_matrix(basis)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", sla.LinAlgWarning)  # singularity is checked below
+            self.lu = sla.lu_factor(C, check_finite=False)
+        d = np.abs(np.diag(self.lu[0]))
+        if not d.min() > _SINGULAR * max(d.max(), 1e-300):
+            _, _, vt = np.linalg.svd(C)
+            i = int(np.argmax(np.abs(vt[-1])))
+            raise SingularBasis(i, lcp.blocks.label(i, "w" if basis[i] else "z")
+                                if lcp.blocks is not None else f"column {i}")
+        self.slot = np.full(lcp.n, -1, dtype=np.int64)  # column of U holding j, or −1
+        self.U = np.empty((lcp.n, 0), order="F")
+        self.used = 0
+        self._g = None
+
+    def solve(self, V: np.ndarray) -> np.ndarray:
+        lu, piv = self.lu
+        if V.ndim == 2 and V.shape[1] <= 3:  # column by column: measured 2× faster for 2–3
+            out = np.empty(V.shape, order="F")  # columns than OpenBLAS' multi-column path
+            for j in range(V.shape[1]):
+                out[:, j] = dgetrs(lu, piv, V[:, j])[0]
+            return out
+        return dgetrs(lu, piv, V)[0]
+
+    def direction(self, g: np.ndarray) -> np.ndarray:
+        """``C₀⁻¹ g``, memoized: a path solves for the same load direction at every step."""
+        if self._g is None or not (g is self._g[0] or np.array_equal(g, self._g[0])):
+            self._g = (np.array(g, dtype=float), self.solve(np.asarray(g, dtype=float)))
+        return self._g[1]
+
+    def images(self, J: np.ndarray) -> np.ndarray:
+        """``C₀⁻¹ Δ_j`` for ``j`` in ``J`` (computed once, then cached)."""
+        new = J[self.slot[J] < 0]
+        if new.size:
+            need = self.used + new.size
+            if need > self.U.shape[1]:
+                U = np.empty((self.lcp.n, max(need, 2 * self.U.shape[1], 16)), order="F")
+                U[:, :self.used] = self.U[:, :self.used]
+                self.U = U
+            D = self.M[:, new].copy()
+            D[new, np.arange(new.size)] += 1.0
+            D[:, ~self.basis[new]] *= -1.0  # z_j basic in C₀: its column e_j becomes −M[:, j]
+            self.U[:, self.used:need] = self.solve(D)
+            self.slot[new] = np.arange(self.used, need)
+            self.used = need
+        return self.U[:, self.slot[J]]
+
+
+class BasisFactor:
+    """``C⁻¹`` for the complementary basis ``basis`` of ``lcp.M`` (see the module docstring).
+
+    ``BasisFactor(lcp, basis)`` factorizes; :meth:`with_basis` gives the factor of another
+    basis of the same ``M``, by update when it is near, and :meth:`solve` applies ``C⁻¹``.
+    The attributes ``M`` and ``basis`` let :func:`~lcpfric.sensitivity.basic_values` and
+    the Lemke backend recognise which system it factorizes.
+    """
+
+    def __init__(self, lcp, basis, *, max_rank: int | None = None, _base: _Base | None = None):
+        basis = np.array(basis, dtype=bool)
+        if basis.shape != (lcp.n,):
+            raise InputError(f"basis: expected {lcp.n} booleans, got shape {basis.shape}")
+        self.lcp, self.M, self.basis = lcp, lcp.M, basis
+        self.max_rank = int(max_rank) if max_rank is not None else max(16, lcp.n // 8)
+        self._base = _base if _base is not None else _Base(lcp, basis)
+        self.J = np.flatnonzero(basis != self._base.basis)
+        self._Y = self._S = None
+        if self.J.size:
+            self._Y = self._base.images(self.J)
+            S = self._Y[self.J]
+            S.flat[::S.shape[0] + 1] += 1.0
+            lu, piv, info = dgetrf(S)
+            if info != 0:
+                raise _Refactor
+            rcond, info = dgecon(lu, np.abs(S).sum(axis=0).max(), norm="1")
+            if info != 0 or not rcond >= _RCOND:
+                raise _Refactor
+            self._S = lu, piv
+
+    @property
+    def rank(self) -> int:
+        """Number of columns in which this basis differs from the factorized base."""
+        return int(self.J.size)
+
+    def with_basis(self, basis, *, refactor: bool = True) -> BasisFactor:
+        """The factor of ``basis`` (same ``M``): an update of this one's base when at most
+        ``max_rank`` columns differ and the update is well conditioned, else a new LU.
+        ``refactor=False``: an ill-conditioned update counts as singular (no new LU).
+        Raises SingularBasis."""
+        basis = np.asarray(basis, dtype=bool)
+        if basis.shape != self.basis.shape:
+            raise InputError(f"basis: expected {self.basis.size} booleans, got shape "
+                             f"{basis.shape}")
+        if np.array_equal(basis, self.basis):
+            return self
+        if np.count_nonzero(basis != self._base.basis) <= self.max_rank:
+            try:
+                return BasisFactor(self.lcp, basis, max_rank=self.max_rank, _base=self._base)
+            except _Refactor:
+                if not refactor:
+                    raise SingularBasis(-1, "a low-rank update (capacitance matrix "
+                                        "ill-conditioned)") from None
+        return BasisFactor(self.lcp, basis, max_rank=self.max_rank)
+
+    def solve(self, v) -> np.ndarray:
+        """``C⁻¹ v`` for a vector or a matrix of columns."""
+        return self.from_base(self.base_solve(v))
+
+    def direction(self, g) -> np.ndarray:
+        """``C⁻¹ g`` for a load direction ``g``: as :meth:`solve`, with ``C₀⁻¹ g`` memoized
+        in the base (an O(n) check instead of an O(n²) solve at every step of a path)."""
+        return self.from_base(self._base.direction(g))
+
+    def base_solve(self, v) -> np.ndarray:
+        """``C₀⁻¹ v`` for the factorized base (shared by every update of it): with
+        :meth:`from_base`, many nearby bases are solved for one ``v`` at one LU solve."""
+        return self._base.solve(np.asarray(v, dtype=float))
+
+    def from_base(self, xb) -> np.ndarray:
+        """``C⁻¹ v`` from ``xb = C₀⁻¹ v`` (:meth:`base_solve` of any factor of this base)."""
+        if self._S is None:
+            return xb
+        return xb - self._Y @ dgetrs(self._S[0], self._S[1], xb[self.J])[0]
+
+    def toggled(self, J) -> np.ndarray:
+        """``C⁻¹ (C' − C)[:, J]``, ``C'`` this basis with the pairs ``J`` exchanged (``w_j``
+        for ``z_j`` or back): with it, ``C'⁻¹ v = x − T S⁻¹ x[J]``, ``T`` this array, ``S =
+        I + T[J, :]``, for any subset of ``J`` (a rate problem's combinations)."""
+        J = np.asarray(J, dtype=np.int64)
+        sign = np.where(self.basis[J] == self._base.basis[J], 1.0, -1.0)  # back, not forth
+        return self.from_base(self._base.images(J)) * sign
+
+    def shares_base(self, other) -> bool:
+        """Whether ``other`` is an update of the same factorization (see :meth:`from_base`)."""
+        return isinstance(other, BasisFactor) and other._base is self._base
+
+
+class _Refactor(Exception):
+    """The Woodbury update is too ill-conditioned to be trusted: factorize afresh."""
