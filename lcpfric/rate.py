@@ -6,9 +6,10 @@ the same point, each with its own derivative ``dx/dλ = C⁻¹g`` (the paper's r
 eq. (57): "different sensitivity matrices D … each a directional derivative"). The right
 ones are those whose basic values stay ≥ 0 for a small positive increment in the loading
 direction ``g``: the solutions of the *rate problem*. Here each node with a choice is given
-its admissible statuses (open, stick, slip+, slip−) and every combination is tried, each by
-a low-rank update of one factorization (:class:`~lcpfric.basis.BasisFactor`); several distinct solutions mean the quasi-static
-path branches, none that it cannot go on without a jump (FORMULATION.md §5).
+its admissible statuses (open, stick, slip+, slip−) and every combination is tried, all at
+once by low-rank updates of one factorization (:class:`~lcpfric.basis.BasisFactor`); several
+distinct solutions mean the quasi-static path branches, none that it cannot go on without a
+jump (FORMULATION.md §5).
 """
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
 """The sensitivity stepper against independent fine-increment paths (FORMULATION.md §5)."""
 
+import dataclasses
 import itertools
 
 import numpy as np
@@ -329,3 +330,30 @@ def test_preload_step_is_the_direct_solve():
     f = prob.forces(lcpfric.solve(prob.lcp(None, 0.2)))
     assert np.allclose(path.steps[0].P, f.P, atol=1e-14)  # the same solve: round-off only
     assert path.steps[0].load == 0.2
+
+
+# ------------------------------------------------------------ predicted bases
+@pytest.mark.parametrize("name", ["chain20", "block9", "random_m1"])
+def test_predicted_bases_give_the_trial_solves_path(name):
+    prob = {"chain20": springs.chain(20, seed=1), "block9": springs.block(9),
+            "random_m1": _random_cycle_problem()}[name]
+    fast = follow(prob, CYCLE)  # Lemke: predicted by default
+    slow = follow(prob, CYCLE, predict=False)
+    assert fast.complete and slow.complete
+    assert [s.event.kind for s in fast.steps] == [s.event.kind for s in slow.steps]
+    assert [s.status for s in fast.steps] == [s.status for s in slow.steps]
+    # both are exact breakpoints of the same path; only the factorizations differ
+    assert np.max(np.abs(fast.loads - slow.loads)) <= 1e-10
+    # the prediction held: the backend was called for the preload and at most once per
+    # segment (a reversal no guess covers), not at every step as with trial solves
+    assert sum(s.solves for s in fast.steps) <= 1 + len(CYCLE.segments)
+    assert sum(s.solves for s in slow.steps) >= len(slow.steps)
+
+
+def _random_cycle_problem():
+    from lcpfric.testing import random_friction_problem
+
+    p = random_friction_problem(15, 0.4, m=1, seed=5)
+    rng = np.random.default_rng(5)
+    return dataclasses.replace(p, dF_t=rng.uniform(0.5, 1.0, p.k) * 0.3,
+                               dHF=np.array([0.0]))
