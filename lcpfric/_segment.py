@@ -106,25 +106,26 @@ def _at_reversal(basis, k):
 
 
 def _predicted(run, lcp0, guesses, sols, g, w0, z0, length):
-    """``(basis, start, factor)`` of the first guess that holds (:func:`_start_on`), the
-    unique rate-problem solution last; None if none does."""
+    """``(basis, start, factor, source)`` of the first guess that holds (:func:`_start_on`),
+    the unique rate-problem solution last; None if none does."""
+    cands = [(b, "pivot") for b in guesses]
     if sols is not None and len(sols) == 1 and sols[0].dx is not None:
-        guesses = [*guesses, sols[0].basis]
-    for basis in guesses:
+        cands.append((sols[0].basis, "rate problem"))
+    for basis, source in cands:
         try:
             F = run.factor_for(lcp0, basis)
             start = _start_on(lcp0, basis, g, w0, z0, length, run.tol, factor=F)
         except SingularBasis:
             continue
         if start is not None:
-            return basis, start, F
+            return basis, start, F, source
     return None
 
 
 def _trial(run, state, lam, sgn, g, lcp0, w0, z0, sols, h_try, length, min_inc,
            on_breakdown):
     """The backend's solve at a trial increment, halved until its basis holds at the start
-    (FORMULATION.md §5). Returns ``(basis, start, h_try, breakdown, sol, lcp_t)`` with
+    (FORMULATION.md §5). Returns ``(basis, start, h_try, breakdown, sol, lcp_t, source)`` with
     ``start`` None for a jump found by the shrinking trial, or ``("stop", event)``."""
     problem, tol, breakdown = run.problem, run.tol, None
     while True:
@@ -142,7 +143,7 @@ def _trial(run, state, lam, sgn, g, lcp0, w0, z0, sols, h_try, length, min_inc,
         else:
             singular = None
         if start is not None:
-            return basis, start, h_try, breakdown, sol, lcp_t
+            return basis, start, h_try, breakdown, sol, lcp_t, "trial solve"
         if sols is not None and len(sols) >= 1:  # the directional basis of step 1
             try:
                 start = _start_on(lcp0, sols[0].basis, g, w0, z0, length, tol,
@@ -150,7 +151,7 @@ def _trial(run, state, lam, sgn, g, lcp0, w0, z0, sols, h_try, length, min_inc,
             except SingularBasis:
                 start = None
             if start is not None:  # the trial was beyond an event: do not offer it again
-                return sols[0].basis, start, 0.0, breakdown, sol, lcp_t
+                return sols[0].basis, start, 0.0, breakdown, sol, lcp_t, "rate problem"
         if singular is not None:
             ev = Event(EventKind.SINGULAR_BASIS, (int(singular.index % problem.k),),
                        pair=singular.label, message=str(singular))
@@ -162,7 +163,7 @@ def _trial(run, state, lam, sgn, g, lcp0, w0, z0, sols, h_try, length, min_inc,
                        f"{h_try:.3g} with no basis valid at the start of the step")
             if on_breakdown == "stop":
                 return "stop", ev
-            return basis, None, h_try, ev, sol, lcp_t
+            return basis, None, h_try, ev, sol, lcp_t, "trial solve"
         h_try = 0.5 * h_try
 
 
@@ -198,20 +199,20 @@ def sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
         if breakdown is None and run.predict:
             found = _predicted(run, lcp0, guesses, sols, g, w0, z0, length)
         if found is not None:
-            basis, start, run.factor = found
+            basis, start, run.factor, source = found
             h_try = 0.0
         else:
             out = _trial(run, state, lam, sgn, g, lcp0, w0, z0, sols, min(h_prev, h_rem),
                          length, min_inc, on_breakdown)
             if isinstance(out[0], str):
                 return state, out[1]
-            basis, start, h_try, bd, sol, lcp_t = out
+            basis, start, h_try, bd, sol, lcp_t, source = out
             breakdown = bd or breakdown
         if start is None:  # a jump found by the shrinking trial: take the trial's solution
             lam1 = lam + sgn * h_try
             state = problem.advance(state, sol, lam1)
             run.record(seg, lam1, sgn * h_try, Event(EventKind.INCREMENT), basis,
-                       node_status(lcp_t, sol.w, sol.z), state, breakdown)
+                       node_status(lcp_t, sol.w, sol.z), state, breakdown, source)
             lam, guesses = lam1, []
             continue
         x0, dx, mask, h_ev, idx = start
@@ -234,6 +235,6 @@ def sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
             ev = Event(EventKind.STATUS_CHANGE, (int(idx % k),), pair=label,
                        expected=_EXPECTED[label.split("[")[0]])
             guesses = _after_event(basis, k, idx, label) if run.predict else []
-        run.record(seg, lam1, sgn * h, ev, basis, status, state, breakdown)
+        run.record(seg, lam1, sgn * h, ev, basis, status, state, breakdown, source)
         lam, h_prev = lam1, max(h, h_try) if h > 0 else h_prev
     return state, None

@@ -100,6 +100,10 @@ class Step:
     solve_time: float = 0.0
     solves: int = 0
     breakdown: Event | None = None
+    # how the basis was found (sensitivity strategy): "pivot" (the last event's pair
+    # exchanged, checked on the factorization), "rate problem" (its unique solution),
+    # "trial solve" (the backend's solve at a trial increment); "" otherwise
+    basis_source: str = ""
 
 
 @dataclass(frozen=True)

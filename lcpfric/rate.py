@@ -41,19 +41,23 @@ def _allowed(lcp, w, z, atol) -> np.ndarray:
     """``(k, 4)`` booleans: which statuses of :data:`_ORDER` each node admits, given which
     of its values are (near) zero."""
     k, _ = _blocks(lcp)
-    pw, pz = w[:3 * k] > atol, z[:3 * k] > atol
-    a, b, c = slice(0, k), slice(k, 2 * k), slice(2 * k, 3 * k)
-    can_closed, can_open = ~pz[a], ~pw[a]
-    both = pw[a] & pz[a]  # not complementary: keep the larger
-    can_closed = np.where(both, w[a] >= z[a], can_closed)
-    can_open = np.where(both, w[a] < z[a], can_open)
-    tp_ok, dtp_ok, dtm_ok, tm_ok = ~pz[b], ~pw[b], ~pz[c], ~pw[c]
-    out = np.column_stack([can_open, can_closed & tp_ok & tm_ok, can_closed & dtp_ok & tm_ok,
-                           can_closed & tp_ok & dtm_ok])
-    stuck = can_closed & ~out[:, 1:].any(axis=1)  # both slips' values positive (inexact)
-    dt = z[b] - w[c]
-    out[:, 2] |= stuck & (dt >= 0)
-    out[:, 3] |= stuck & (dt < 0)
+    pw, pz = (w[:3 * k] > atol).reshape(3, k), (z[:3 * k] > atol).reshape(3, k)
+    wa, za = w[:k], z[:k]
+    both = pw[0] & pz[0]  # not complementary: keep the larger
+    can_closed = np.where(both, wa >= za, ~pz[0])
+    can_open = np.where(both, wa < za, ~pw[0])
+    tm_ok = can_closed & ~pw[2]
+    tp_ok = ~pz[1]
+    out = np.empty((k, 4), dtype=bool)
+    out[:, 0] = can_open
+    out[:, 1] = tm_ok & tp_ok
+    out[:, 2] = tm_ok & ~pw[1]
+    out[:, 3] = can_closed & tp_ok & ~pz[2]
+    stuck = can_closed & ~(out[:, 1] | out[:, 2] | out[:, 3])  # both slips' values > 0
+    if stuck.any():  # (an inexact solution): the sign of D_T decides
+        dt = z[k:2 * k] - w[2 * k:3 * k]
+        out[:, 2] |= stuck & (dt >= 0)
+        out[:, 3] |= stuck & (dt < 0)
     return out
 
 

@@ -119,14 +119,19 @@ def step_status(lcp, basis, x0, dx, h, *, tol: float = 1e-8) -> tuple[NodeStatus
     values at the step's midpoint, the slip direction from the rates ``dx`` (scale-free, so
     that a short step is classified as well as a long one)."""
     k, _ = _blocks(lcp)
+    b = np.asarray(basis, bool)
     x0, dx = np.asarray(x0, float), np.asarray(dx, float)
-    wm, zm = canonical_point(lcp, basis, x0 + 0.5 * h * dx)
-    f, _ = _scales(lcp, wm, zm)
-    wr, zr = lcp.point_from_basis(basis, dx)
+    closed = b[:k]
+    xm = x0[:2 * k] + 0.5 * h * dx[:2 * k]  # P, T+ rows at the midpoint (canonical: 0 if
+    Pm = np.where(closed, xm[:k], 0.0)  # not basic, and T+ = 0 at open nodes)
+    Tm = np.where(closed & b[k:2 * k], xm[k:], 0.0)
+    mu = lcp.problem.mu if lcp.problem is not None else 0.0
+    f = max(np.abs(Pm).max(), np.abs(Tm - mu * Pm).max(), 1e-300)
+    wr, zr = lcp.point_from_basis(b, dx)
     DT = zr[k:2 * k] - wr[2 * k:3 * k]
     fr = max(np.abs(wr[:k]).max(), np.abs(wr[k:2 * k]).max())
     d = max(np.abs(zr[:k]).max(), np.abs(DT).max(), fr * _flex(lcp), 1e-300)
-    return _classify(wm[:k], DT, tol * f, tol * d)
+    return _classify(Pm, DT, tol * f, tol * d)
 
 
 def basis_status(lcp, basis) -> tuple[NodeStatus, ...]:
@@ -201,8 +206,7 @@ def canonical_point(lcp, basis, x, *, atol: float = 0.0) -> tuple[np.ndarray, np
     (``D_T± = max(±D_T, 0)``, ``T± = 0`` at open nodes; ``q± = max(±q, 0)``, ``V± = 0``) and
     signed values in ``[−atol, 0)`` set to zero."""
     k, m = _blocks(lcp)
-    w, z = lcp.point_from_basis(basis, x)
-    w, z = w.copy(), z.copy()
+    w, z = lcp.point_from_basis(basis, x)  # new arrays
     op = ~np.asarray(basis[:k], bool)
     DT = z[k:2 * k] - w[2 * k:3 * k]
     w[k:2 * k][op] = 0.0

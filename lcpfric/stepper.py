@@ -100,7 +100,8 @@ class _Run:
         self.prev_sol = sol
         return sol
 
-    def record(self, seg, load, incr, event, basis, status, state, breakdown=None):
+    def record(self, seg, load, incr, event, basis, status, state, breakdown=None,
+               source=""):
         hist = self.history
         t = hist.knot_times[0] if seg < 0 else hist.time_of(seg, load)
         self.steps.append(Step(
@@ -108,7 +109,7 @@ class _Run:
             increment=float(incr), event=event, basis=np.asarray(basis, bool),
             status=tuple(status), P=state.P, S_T=state.S_T, D_n=state.gap, slip=state.slip,
             q=state.q, iterations=self.iters, solve_time=self.time, solves=self.nsolves,
-            breakdown=breakdown,
+            breakdown=breakdown, basis_source=source,
         ))
         self.basis = np.asarray(basis, bool)
         self.iters, self.time, self.nsolves = 0, 0.0, 0

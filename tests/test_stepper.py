@@ -348,6 +348,10 @@ def test_predicted_bases_give_the_trial_solves_path(name):
     # segment (a reversal no guess covers), not at every step as with trial solves
     assert sum(s.solves for s in fast.steps) <= 1 + len(CYCLE.segments)
     assert sum(s.solves for s in slow.steps) >= len(slow.steps)
+    sources = [s.basis_source for s in fast.steps[1:]]
+    assert sources.count("trial solve") <= len(CYCLE.segments)
+    assert sources.count("pivot") >= len(sources) - 2 * len(CYCLE.segments)
+    assert {s.basis_source for s in slow.steps[1:]} <= {"trial solve", "rate problem"}
 
 
 def _random_cycle_problem():
