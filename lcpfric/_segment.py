@@ -52,11 +52,15 @@ def _start_on(lcp0, basis, g, w0, z0, length, tol, factor=None):
     scale = max(1.0, np.abs(x0).max()) * max(1e-8, 100 * tol)
     if np.any(x0[mask] < -scale):
         return None
+    # the physical values of x0 (as canonical_point writes them) against the state's
     k = lcp0.blocks.k
-    w, z = canonical_point(lcp0, basis, x0)
-    dt = (z[k:2 * k] - w[2 * k:3 * k])
-    if (np.abs(w[:2 * k] - w0[:2 * k]).max() > scale
-            or np.abs(z[:k] - z0[:k]).max() > scale or np.abs(dt).max() > scale):
+    b, xk = basis[:3 * k].reshape(3, k), x0[:3 * k].reshape(3, k)
+    P = np.where(b[0], xk[0], 0.0)
+    Tp = np.where(b[0] & b[1], xk[1], 0.0)  # T+ = 0 at open nodes
+    Dn = np.where(b[0], 0.0, xk[0])
+    DT = np.where(b[1], 0.0, xk[1]) - np.where(b[2], xk[2], 0.0)
+    if (np.abs(P - w0[:k]).max() > scale or np.abs(Tp - w0[k:2 * k]).max() > scale
+            or np.abs(Dn - z0[:k]).max() > scale or np.abs(DT).max() > scale):
         return None  # another solution of the same LCP: not the state we are at
     h_ev, idx = ratio_test(x0, dx, mask)
     if h_ev <= 1e-12 * length:

@@ -30,6 +30,7 @@ __all__ = ["BasisFactor", "SingularBasis"]
 
 _SINGULAR = 1e-13  # |U_ii| / max |U_jj| below which an LU pivot counts as zero
 _RCOND = 1e-10  # rcond of the capacitance matrix below which the basis is refactorized
+_RANK_DIVISOR = 8  # max_rank = n / this (see BasisFactor)
 
 
 class SingularBasis(ArithmeticError):
@@ -109,7 +110,7 @@ class BasisFactor:
         if basis.shape != (lcp.n,):
             raise InputError(f"basis: expected {lcp.n} booleans, got shape {basis.shape}")
         self.lcp, self.M, self.basis = lcp, lcp.M, basis
-        self.max_rank = int(max_rank) if max_rank is not None else max(16, lcp.n // 8)
+        self.max_rank = int(max_rank) if max_rank is not None else max(16, lcp.n // _RANK_DIVISOR)
         self._base = _base if _base is not None else _Base(lcp, basis)
         self.J = np.flatnonzero(basis != self._base.basis)
         self._Y = self._S = None

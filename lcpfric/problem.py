@@ -215,8 +215,13 @@ class ContactProblem:
             rt = self.F_t + load * self.dF_t
         else:
             dl = load - state.load
-            rn = state.gap - self.B_nn @ state.P - self.B_nt @ state.S_T + dl * self.dF_n
-            rt = -self.B_tn @ state.P - self.B_tt @ state.S_T + dl * self.dF_t
+            B = self.__dict__.get("_B")  # a cache (the frozen problem's data never change)
+            if B is None:
+                B = self.__dict__["_B"] = self.B
+            BF = B @ np.concatenate([state.P, state.S_T])
+            k = self.k
+            rn = state.gap - BF[:k] + dl * self.dF_n
+            rt = dl * self.dF_t - BF[k:]
         hf = self.HF + load * self.dHF
         return np.concatenate([rn, rt, np.zeros(self.k), hf, -hf])
 

@@ -89,6 +89,12 @@ def rate_solutions(lcp, w, z, g, *, tol: float = 1e-9, max_combinations: int = 2
     k, m = _blocks(lcp)
     w, z, g = (np.asarray(a, float) for a in (w, z, g))
     atol = tol * max(1.0, np.abs(w).max(), np.abs(z).max())
+    # a quick bound first: a closed node (P > 0, D_n = 0) with a degenerate tangential pair
+    # admits stick and a slip at least, so more of them than log2(max_combinations) is too many
+    wk, zk = (w[:3 * k] <= atol).reshape(3, k), (z[:3 * k] <= atol).reshape(3, k)
+    two = ~wk[0] & zk[0] & ((wk[1] & zk[1]) | (wk[2] & zk[2]))
+    if (1 << int(np.count_nonzero(two))) > max_combinations:
+        return None
     allowed = _allowed(lcp, w, z, atol)
     counts = allowed.sum(axis=1)
     if np.prod(counts, dtype=float) > max_combinations:
@@ -104,13 +110,15 @@ def rate_solutions(lcp, w, z, g, *, tol: float = 1e-9, max_combinations: int = 2
              else BasisFactor(lcp, base))
     except SingularBasis:
         F = None
-    J = (multi[:, None] + k * np.arange(3)).ravel()  # the pairs of the nodes with a choice
+    J3 = (multi[:, None] + k * np.arange(3)).ravel()  # the pairs of the nodes with a choice
+    combos = np.array(list(itertools.product(*(np.flatnonzero(allowed[i]) for i in multi))))
+    bits3 = _BITS[combos].reshape(len(combos), J3.size)  # each combination's basis on J3
+    vary = (bits3 != base[J3]).any(axis=0)
+    J, bits = J3[vary], bits3[:, vary]  # only the pairs some combination exchanges
     y = T = None
     if F is not None:
         y, T = F.direction(g), F.toggled(J)
     zero = (w <= atol) & (z <= atol)
-    combos = np.array(list(itertools.product(*(np.flatnonzero(allowed[i]) for i in multi))))
-    bits = _BITS[combos].reshape(len(combos), J.size)  # each combination's basis on J
     if y is None:  # the base itself is singular: one LU per combination
         D = [_fresh_rates(lcp, base, J, b, g) for b in bits]
         ok = np.array([d is not None for d in D])
@@ -118,18 +126,18 @@ def rate_solutions(lcp, w, z, g, *, tol: float = 1e-9, max_combinations: int = 2
     else:
         D, ok = _combo_rates(y, T, J, bits != base[J])
     # the sign condition, for every combination at once: signed values that are zero now
-    # must not decrease (rows outside J are signed as in the base; within J, a node's
+    # must not decrease (rows outside J3 are signed as in the base; within J3, a node's
     # tangential pairs are signed where it is closed, i.e. where its P is basic)
     fixed = signed_mask(lcp, base) & zero
-    fixed[J] = False
-    signed_J = np.repeat(bits[:, 0::3], 3, axis=1)
+    fixed[J3] = False
+    signed_J = np.repeat(bits3[:, 0::3], 3, axis=1)
     signed_J[:, 0::3] = True
     neg = D < -tol * np.maximum(np.abs(D).max(axis=0), 1e-300)
-    bad = neg[fixed].any(axis=0) | (neg[J].T & signed_J & zero[J]).any(axis=1)
+    bad = neg[fixed].any(axis=0) | (neg[J3].T & signed_J & zero[J3]).any(axis=1)
     found: list[RateSolution] = []
     for c in np.flatnonzero(ok & ~bad):
         basis = base.copy()
-        basis[J] = bits[c]
+        basis[J3] = bits3[c]
         if y is not None and not _well_posed(T, J, bits[c] != base[J]):
             continue
         rates = physical_rates(lcp, basis, D[:, c])
