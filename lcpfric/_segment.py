@@ -184,6 +184,7 @@ def sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
         atol0 = 1e-9 * max(1.0, w0.max(), z0.max())
         sols = rate_solutions(lcp0, w0, z0, g, tol=1e-9, factor=run.factor)
         breakdown = None if sols is None else _rate_breakdown(lcp0, sols, w0, z0, atol0)
+        rate = -1 if sols is None else len(sols)
         if breakdown is not None and on_breakdown == "stop":
             return state, breakdown
         if breakdown is not None and breakdown.kind is EventKind.JUMP:
@@ -196,7 +197,7 @@ def sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
             run.record(seg, lam1, sgn * h, Event(
                 EventKind.SEGMENT_END if end else EventKind.INCREMENT),
                 sol.basis if sol.basis is not None else np.zeros(lcp1.n, bool),
-                node_status(lcp1, sol.w, sol.z), state, breakdown)
+                node_status(lcp1, sol.w, sol.z), state, breakdown, rate=rate)
             lam, guesses = lam1, []
             continue
         found = None
@@ -216,7 +217,7 @@ def sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
             lam1 = lam + sgn * h_try
             state = problem.advance(state, sol, lam1)
             run.record(seg, lam1, sgn * h_try, Event(EventKind.INCREMENT), basis,
-                       node_status(lcp_t, sol.w, sol.z), state, breakdown, source)
+                       node_status(lcp_t, sol.w, sol.z), state, breakdown, source, rate)
             lam, guesses = lam1, []
             continue
         x0, dx, mask, h_ev, idx = start
@@ -239,6 +240,6 @@ def sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
             ev = Event(EventKind.STATUS_CHANGE, (int(idx % k),), pair=label,
                        expected=_EXPECTED[label.split("[")[0]])
             guesses = _after_event(basis, k, idx, label) if run.predict else []
-        run.record(seg, lam1, sgn * h, ev, basis, status, state, breakdown, source)
+        run.record(seg, lam1, sgn * h, ev, basis, status, state, breakdown, source, rate)
         lam, h_prev = lam1, max(h, h_try) if h > 0 else h_prev
     return state, None

@@ -104,6 +104,10 @@ class Step:
     # exchanged, checked on the factorization), "rate problem" (its unique solution),
     # "trial solve" (the backend's solve at a trial increment); "" otherwise
     basis_source: str = ""
+    # solutions of the rate problem at the step's start (1: the path goes on one way, as
+    # checked; 0 or > 1: a breakdown); −1 where it was not enumerated (too many degenerate
+    # nodes, see rate_solutions) and 0 for steps it does not apply to
+    rate_solutions: int = 0
 
 
 @dataclass(frozen=True)
@@ -168,6 +172,7 @@ class Path:
                     node=i, status=st.value, change=how.get(i, ""),
                     predicted=any(c.node == i and c.predicted for c in s.event.changes),
                     P=s.P[i], S_T=s.S_T[i], D_n=s.D_n[i], slip=s.slip[i],
+                    basis_source=s.basis_source, rate_solutions=s.rate_solutions,
                     iterations=s.iterations, solve_time=s.solve_time,
                     backend=self.backend, strategy=self.strategy,
                 ))

@@ -7,7 +7,8 @@ step
 1. solves the rate problem at ``Δλ = 0`` over the nodes whose pairs are degenerate there
    (:func:`~lcpfric.rate.rate_solutions`): none → a **jump**, several → a **branching**,
    reported as events with the nodes involved (skipped, and so not detected, when more
-   than 256 status combinations would have to be tried);
+   than 256 status combinations would have to be tried; ``Step.rate_solutions`` records
+   the count, −1 where skipped);
 2. finds the basis of the increment LCP for small ``Δλ > 0``:
 
    * *predicted* (``predict=True``, the default for Lemke): the last basis with the last
@@ -101,7 +102,7 @@ class _Run:
         return sol
 
     def record(self, seg, load, incr, event, basis, status, state, breakdown=None,
-               source=""):
+               source="", rate=0):
         hist = self.history
         t = hist.knot_times[0] if seg < 0 else hist.time_of(seg, load)
         self.steps.append(Step(
@@ -109,7 +110,7 @@ class _Run:
             increment=float(incr), event=event, basis=np.asarray(basis, bool),
             status=tuple(status), P=state.P, S_T=state.S_T, D_n=state.gap, slip=state.slip,
             q=state.q, iterations=self.iters, solve_time=self.time, solves=self.nsolves,
-            breakdown=breakdown, basis_source=source,
+            breakdown=breakdown, basis_source=source, rate_solutions=rate,
         ))
         self.basis = np.asarray(basis, bool)
         self.iters, self.time, self.nsolves = 0, 0.0, 0
