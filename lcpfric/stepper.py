@@ -87,10 +87,12 @@ class _Run:
         return self.factor.with_basis(basis)
 
     def lcp(self, state, load):
+        if len(self.steps) > self.max_steps:
+            raise _Failed(Failure(len(self.steps), load, f"more than {self.max_steps} steps"))
         return self.problem.lcp(state, load)
 
     def solve(self, lcp, load):
-        if len(self.steps) >= self.max_steps:
+        if len(self.steps) > self.max_steps:
             raise _Failed(Failure(len(self.steps), load, f"more than {self.max_steps} steps"))
         sol = solve(lcp, self.backend, tol=self.tol, warm_start=self.prev_sol, **self.native)
         self.iters += int(_total(sol.iterations))

@@ -361,3 +361,13 @@ def _random_cycle_problem():
     rng = np.random.default_rng(5)
     return dataclasses.replace(p, dF_t=rng.uniform(0.5, 1.0, p.k) * 0.3,
                                dHF=np.array([0.0]))
+
+
+@pytest.mark.parametrize("predict", [True, False])
+def test_a_path_longer_than_max_steps_is_recorded_as_a_failure(predict):
+    prob = springs.chain(20, seed=1)  # 58 steps over the cycle
+    path = follow(prob, CYCLE, max_steps=10, on_failure="record", predict=predict)
+    assert not path.complete and "more than 10 steps" in path.failure.message
+    assert 10 <= len(path.steps) <= 12  # the steps made before it are kept
+    full = follow(prob, CYCLE, predict=predict)
+    assert np.array_equal(path.loads, full.loads[:len(path.steps)])
