@@ -1,4 +1,5 @@
-"""Command line: ``lcpfric backends``, ``lcpfric solve FILE``, ``lcpfric run SCENE``.
+"""Command line: ``lcpfric backends``, ``lcpfric solve FILE``, ``lcpfric run SCENE``,
+``lcpfric study NAME``.
 
 Bad arguments exit with a one-line message and status 2.
 """
@@ -83,6 +84,27 @@ def _run(args) -> int:
     return scenes.run_cli(args)
 
 
+def _study(args) -> int:
+    from .errors import InputError
+    from .study import load_study, run_study, study_names
+
+    files = study_names(args.dir)
+    if args.list or args.name is None:
+        for name, f in files.items():
+            print(f"{name:24s} {f}")
+        return 0
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers: must be ≥ 1, got {args.workers}")
+    st = load_study(args.name, args.dir)
+    out = args.out or files[args.name].parent / "results"
+    res = run_study(st, out, executor=args.executor, workers=args.workers,
+                    scheduler=args.scheduler, time_limit=args.time_limit,
+                    rerun_failed=args.rerun_failed, fresh=args.fresh)
+    print(f"study {st.name}: {res.ran} cases run, {res.skipped} done before or left out, "
+          f"{len(res.failed)} failed; table {res.csv}; report {res.report}")
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="lcpfric", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -98,13 +120,25 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--lambda1", type=float, default=None)
     r.add_argument("--out", default=None)
     r.add_argument("--find-reload-threshold", action="store_true")
+    t = sub.add_parser("study", help="run a study of studies/ (resumable; `--list` shows them)")
+    t.add_argument("name", nargs="?")
+    t.add_argument("--list", action="store_true")
+    t.add_argument("--dir", default=None, help="where the study modules are (default studies/)")
+    t.add_argument("--out", default=None, help="default: results/ beside the study module")
+    t.add_argument("--executor", choices=("serial", "processes", "dask"), default="serial")
+    t.add_argument("--workers", type=int, default=None)
+    t.add_argument("--scheduler", default=None, help="a Dask scheduler address")
+    t.add_argument("--time-limit", type=float, default=None, help="seconds per case")
+    t.add_argument("--rerun-failed", action="store_true")
+    t.add_argument("--fresh", action="store_true", help="start over (the old journal is kept)")
     return p
 
 
 def main(argv=None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
-    handler = {"backends": _backends, "solve": _solve, "run": _run}[args.command]
+    handler = {"backends": _backends, "solve": _solve, "run": _run,
+               "study": _study}[args.command]
     try:
         return handler(args)
     except LcpfricError as exc:

@@ -1,84 +1,79 @@
 """Every Siconos test problem with every installed backend: status, residual, pivots, time.
 
-Run: ``python studies/siconos_suite.py [--backends lemke clarabel ...] [--skip-large]``.
-Rows are appended to ``studies/results/siconos_suite.csv`` as each case finishes, and a case
-already in the file is skipped, so an interrupted run resumes; a case that raises is
-recorded with its error and the run carries on. The markdown table beside it is rebuilt
-from the CSV.
+Run: ``lcpfric study siconos_suite [--executor processes]`` (Lemke on every file but the
+6060-unknown granular one), or ``python studies/siconos_suite.py [--backends lemke clarabel
+...] [--large] [--tol 1e-10]`` for another grid. The study engine (:mod:`lcpfric.study`)
+appends each case to ``studies/results/siconos_suite.jsonl`` as it finishes and skips the
+cases already there, so an interrupted run resumes; a case that raises is recorded with its
+error and the run carries on. The CSV and the markdown table beside it are rebuilt at the end.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import time
-import traceback
 from pathlib import Path
 
 import lcpfric
 from lcpfric.io import data_dir, read_siconos
+from lcpfric.study import Study, run_study
 
 HERE = Path(__file__).resolve().parent
-OUT = HERE / "results" / "siconos_suite.csv"
-FIELDS = ["file", "n", "backend", "found", "status", "natural", "iterations", "seconds", "error"]
+LARGE = ("02020",)  # fc2d_granularflowonwall_02020_00213: n = 6060, minutes of pivoting
 
 
-def cases(skip_large: bool):
+def cases(backends=("lemke",), large: bool = False, tol: float = 1e-10) -> list[dict]:
+    out = []
     for sub in ("lcp", "fc2d"):
         for f in sorted((data_dir() / sub).glob("*.dat")):
-            if skip_large and "02020" in f.stem:
+            if not large and any(s in f.stem for s in LARGE):
                 continue
-            yield f
+            out += [dict(file=f.stem, kind=sub, backend=b, tol=tol) for b in backends]
+    return out
 
 
-def run_case(f: Path, backend: str, tol: float) -> dict:
-    row = dict(file=f.stem, backend=backend, error="")
-    try:
-        obj = read_siconos(f)
-        lcp = obj if hasattr(obj, "M") else obj.lcp()
-        row["n"] = lcp.n
-        t0 = time.perf_counter()
-        s = lcpfric.solve(lcp, backend, tol=tol)
-        row.update(seconds=f"{time.perf_counter() - t0:.4f}", found=s.found,
-                   status=s.status.value, natural=f"{s.residuals.natural:.3e}",
-                   iterations=s.iterations)
-    except Exception as exc:  # recorded, and the study carries on
-        row.update(found=False, status="error", error=f"{type(exc).__name__}: {exc}"[:200])
-        traceback.print_exc()
-    return row
+def run_case(case: dict) -> dict:
+    obj = read_siconos(data_dir() / case["kind"] / f"{case['file']}.dat")
+    lcp = obj if hasattr(obj, "M") else obj.lcp()
+    t0 = time.perf_counter()
+    s = lcpfric.solve(lcp, case["backend"], tol=case["tol"])
+    return dict(n=lcp.n, found=s.found, solve_status=s.status.value,
+                natural=s.residuals.natural, iterations=str(s.iterations),
+                solve_seconds=time.perf_counter() - t0)
+
+
+def report(df) -> str:
+    lines = ["# Siconos test problems", "",
+             "`lcpfric study siconos_suite` (rows in `siconos_suite.csv`; a case that raised "
+             "shows its error)", "",
+             "| file | n | backend | tol | found | status | natural | iterations | s |",
+             "|" + "---|" * 9]
+    for r in df.sort_values(["kind", "file", "backend"]).to_dict("records"):
+        if r["status"] != "ok":
+            lines.append(f"| {r['file']} | | {r['backend']} | {r['tol']:g} | False | "
+                         f"error: {r['error']} | | | |")
+            continue
+        lines.append(f"| {r['file']} | {int(r['n'])} | {r['backend']} | {r['tol']:g} | "
+                     f"{r['found']} | {r['solve_status']} | {r['natural']:.3e} | "
+                     f"{r['iterations']} | {r['solve_seconds']:.4f} |")
+    return "\n".join(lines) + "\n"
+
+
+STUDY = Study("siconos_suite", cases, run_case, report,
+              description="Every Siconos LCP and fc2d test problem, certified at its tol.")
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--backends", nargs="*", default=["lemke"])
     ap.add_argument("--tol", type=float, default=1e-10)
-    ap.add_argument("--skip-large", action="store_true")
+    ap.add_argument("--large", action="store_true", help="also the n = 6060 granular problem")
+    ap.add_argument("--executor", default="serial")
     args = ap.parse_args(argv)
-    OUT.parent.mkdir(exist_ok=True)
-    done = set()
-    if OUT.exists():
-        with OUT.open() as fh:
-            done = {(r["file"], r["backend"]) for r in csv.DictReader(fh)}
-    new = not OUT.exists()
-    with OUT.open("a", newline="") as fh:
-        w = csv.DictWriter(fh, FIELDS)
-        if new:
-            w.writeheader()
-        for f in cases(args.skip_large):
-            for b in args.backends:
-                if (f.stem, b) in done:
-                    continue
-                row = run_case(f, b, args.tol)
-                w.writerow(row)
-                fh.flush()
-                print(row)
-    with OUT.open() as fh:
-        rows = list(csv.DictReader(fh))
-    lines = ["| file | n | backend | found | status | natural | iterations | s |", "|" + "---|" * 8]
-    lines += [f"| {r['file']} | {r['n']} | {r['backend']} | {r['found']} | {r['status']} | "
-              f"{r['natural']} | {r['iterations']} | {r['seconds']} |" for r in rows]
-    (OUT.with_suffix(".md")).write_text(
-        f"# Siconos test problems (tol {args.tol:g})\n\n" + "\n".join(lines) + "\n")
+    study = Study("siconos_suite", cases(args.backends, args.large, args.tol), run_case,
+                  report, description=STUDY.description)
+    res = run_study(study, HERE / "results", executor=args.executor)
+    print(res.report.read_text())
 
 
 if __name__ == "__main__":
