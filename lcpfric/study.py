@@ -14,7 +14,8 @@ as soon as the case finishes. A case already in the journal is skipped, so a stu
 interrupted resumes where it stopped; a case that raises (or outlives ``time_limit``) is
 recorded as one row with ``status="failed"`` and the error, and the study carries on
 (``rerun_failed=True`` tries those again). At the end the tidy table is written as
-``<name>.csv`` and the study's report (markdown) as ``<name>.md``.
+``<name>.csv`` (every case on record: a grid that grows keeps its old rows) and the study's
+report (markdown) as ``<name>.md``.
 
 Every row carries ``case`` (a stable id of the case's parameters), the parameters
 themselves, ``status`` (``"ok"`` or ``"failed"``), ``error`` and ``seconds``.
@@ -247,9 +248,7 @@ def run_study(study: Study, out, *, executor: str = "serial", workers: int | Non
                 failures.append(r0)
             say(f"  [{ran}/{len(todo)}] case {r0['case']}: {r0['status']}"
                 + (f" ({r0['error']})" if r0["error"] else f" in {r0['seconds']:.2f} s"))
-    rows = _read_journal(journal)
-    keep = {case_id(c) for c in cases}
-    df = pd.DataFrame([r for r in rows if r["case"] in keep])
+    df = pd.DataFrame(_read_journal(journal))  # every case on record, this grid's or not
     csv = out / f"{study.name}.csv"
     df.to_csv(csv, index=False)
     md = out / f"{study.name}.md"

@@ -1,7 +1,9 @@
 """Where the convex fixed points of FORMULATION.md §4 stop converging: outer iterations vs μ.
 
-Run: ``python studies/qp_fixed_point.py [--backend proxqp] [--seeds 3] [--k 20]``. Writes
-``studies/results/qp_fixed_point.csv`` (one row per case) and ``qp_fixed_point.md``.
+Run: ``lcpfric study qp_fixed_point [--executor processes]`` (the defaults below), or
+``python studies/qp_fixed_point.py [--backend proxqp] [--seeds 3] [--k 20]`` for another grid.
+The study engine (:mod:`lcpfric.study`) journals each case as it finishes (an interrupted
+run resumes) and writes ``studies/results/qp_fixed_point.{jsonl,csv,md}``.
 
 For μ from 0.1 to 20, random friction problems (:func:`lcpfric.testing.random_friction_problem`,
 k nodes, held (m = 0) or one rigid body (m = 1)), both fixed points (``tresca``, ``saxce``)
@@ -14,13 +16,13 @@ finds no solution either (a ray, at large μ where the LCP may have none), the c
 from __future__ import annotations
 
 import argparse
-import csv
 import platform
 from pathlib import Path
 
 import numpy as np
 
 import lcpfric
+from lcpfric.study import Study, run_study
 from lcpfric.testing import random_friction_problem
 
 HERE = Path(__file__).resolve().parent
@@ -28,24 +30,20 @@ MUS = (0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0)
 RELAX = (1.0, 0.5, 0.25)
 
 
-def run(backend: str, k: int, seeds: int, tol: float, max_outer: int) -> list[dict]:
-    rows = []
-    for m in (0, 1):
-        for mu in MUS:
-            for seed in range(seeds):
-                lcp = random_friction_problem(k, mu, m=m, seed=seed).lcp()
-                ref = lcpfric.solve(lcp, "lemke")
-                for form in ("tresca", "saxce"):
-                    for omega in RELAX:
-                        s = lcpfric.solve(lcp, backend, tol=tol, formulation=form,
-                                          relax=omega, polish=False,
-                                          outer_max_iter=max_outer)
-                        rows.append(dict(
-                            m=m, mu=mu, seed=seed, formulation=form, relax=omega,
-                            found=s.found, outer=s.iterations["outer"],
-                            natural=s.residuals.natural, status=s.status.value,
-                            lemke_found=ref.found))
-    return rows
+def cases(backend="proxqp", k=20, seeds=3, tol=1e-9, max_outer=500) -> list[dict]:
+    return [dict(backend=backend, k=k, m=m, mu=mu, seed=seed, formulation=form, relax=omega,
+                 tol=tol, max_outer=max_outer)
+            for m in (0, 1) for mu in MUS for seed in range(seeds)
+            for form in ("tresca", "saxce") for omega in RELAX]
+
+
+def run_case(c: dict) -> dict:
+    lcp = random_friction_problem(c["k"], c["mu"], m=c["m"], seed=c["seed"]).lcp()
+    ref = lcpfric.solve(lcp, "lemke")
+    s = lcpfric.solve(lcp, c["backend"], tol=c["tol"], formulation=c["formulation"],
+                      relax=c["relax"], polish=False, outer_max_iter=c["max_outer"])
+    return dict(found=s.found, outer=s.iterations["outer"], natural=s.residuals.natural,
+                solve_status=s.status.value, lemke_found=ref.found)
 
 
 def table(rows: list[dict], max_outer: int) -> str:
@@ -68,6 +66,25 @@ def table(rows: list[dict], max_outer: int) -> str:
     return "\n".join(out)
 
 
+def report(df) -> str:
+    ok = df[df.status == "ok"]
+    rows = ok.to_dict("records")
+    c = rows[0] if rows else dict(backend="?", k="?", tol=float("nan"), max_outer="?")
+    failed = df[df.status == "failed"]
+    return (f"# Fixed-point convergence vs μ\n\nBackend `{c['backend']}`, k = {c['k']}, "
+            f"{ok.seed.nunique() if len(ok) else 0} seeds per cell, certificate tol "
+            f"{c['tol']:g}, at most {c['max_outer']} QPs, basis polish off. Cell: median "
+            f"outer iterations of the converged seeds (converged / run; `L n`: Lemke found a "
+            f"solution for only n of them). Python {platform.python_version()}, numpy "
+            f"{np.__version__}, {platform.machine()}.\n\n" + table(rows, c["max_outer"])
+            + (f"\n\n{failed.case.nunique()} cases raised: see qp_fixed_point.csv\n"
+               if len(failed) else "\n"))
+
+
+STUDY = Study("qp_fixed_point", cases, run_case, report,
+              description="Convex fixed points of the friction LCP: convergence against μ.")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--backend", default="proxqp")
@@ -75,22 +92,12 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--tol", type=float, default=1e-9)
     ap.add_argument("--max-outer", type=int, default=500)
+    ap.add_argument("--executor", default="serial")
     a = ap.parse_args(argv)
-    rows = run(a.backend, a.k, a.seeds, a.tol, a.max_outer)
-    res = HERE / "results"
-    res.mkdir(exist_ok=True)
-    with open(res / "qp_fixed_point.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    md = (f"# Fixed-point convergence vs μ\n\nBackend `{a.backend}`, k = {a.k}, {a.seeds} "
-          f"seeds per cell, certificate tol {a.tol:g}, at most {a.max_outer} QPs, basis "
-          f"polish off. Cell: median outer iterations of the converged seeds (converged / "
-          f"run; `L n`: Lemke found a solution for only n of them). Python "
-          f"{platform.python_version()}, numpy {np.__version__}, {platform.machine()}.\n\n"
-          + table(rows, a.max_outer) + "\n")
-    (res / "qp_fixed_point.md").write_text(md)
-    print(md)
+    study = Study("qp_fixed_point", cases(a.backend, a.k, a.seeds, a.tol, a.max_outer),
+                  run_case, report, description=STUDY.description)
+    res = run_study(study, HERE / "results", executor=a.executor)
+    print(res.report.read_text())
 
 
 if __name__ == "__main__":

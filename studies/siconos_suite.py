@@ -1,11 +1,12 @@
 """Every Siconos test problem with every installed backend: status, residual, pivots, time.
 
-Run: ``lcpfric study siconos_suite [--executor processes]`` (Lemke on every file but the
-6060-unknown granular one), or ``python studies/siconos_suite.py [--backends lemke clarabel
-...] [--large] [--tol 1e-10]`` for another grid. The study engine (:mod:`lcpfric.study`)
-appends each case to ``studies/results/siconos_suite.jsonl`` as it finishes and skips the
-cases already there, so an interrupted run resumes; a case that raises is recorded with its
-error and the run carries on. The CSV and the markdown table beside it are rebuilt at the end.
+Run: ``lcpfric study siconos_suite [--executor processes]`` (Lemke on every file; the
+6060-unknown granular one takes about half a minute), or ``python studies/siconos_suite.py
+[--backends lemke clarabel ...] [--skip-large] [--tol 1e-10]`` for another grid. The study
+engine (:mod:`lcpfric.study`) appends each case to ``studies/results/siconos_suite.jsonl``
+as it finishes and skips the cases already there, so an interrupted run resumes; a case that
+raises is recorded with its error and the run carries on. The CSV and the markdown table
+beside it are rebuilt at the end.
 """
 
 from __future__ import annotations
@@ -19,10 +20,10 @@ from lcpfric.io import data_dir, read_siconos
 from lcpfric.study import Study, run_study
 
 HERE = Path(__file__).resolve().parent
-LARGE = ("02020",)  # fc2d_granularflowonwall_02020_00213: n = 6060, minutes of pivoting
+LARGE = ("02020",)  # fc2d_granularflowonwall_02020_00213: n = 6060
 
 
-def cases(backends=("lemke",), large: bool = False, tol: float = 1e-10) -> list[dict]:
+def cases(backends=("lemke",), large: bool = True, tol: float = 1e-10) -> list[dict]:
     out = []
     for sub in ("lcp", "fc2d"):
         for f in sorted((data_dir() / sub).glob("*.dat")):
@@ -67,10 +68,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--backends", nargs="*", default=["lemke"])
     ap.add_argument("--tol", type=float, default=1e-10)
-    ap.add_argument("--large", action="store_true", help="also the n = 6060 granular problem")
+    ap.add_argument("--skip-large", action="store_true", help="not the n = 6060 problem")
     ap.add_argument("--executor", default="serial")
     args = ap.parse_args(argv)
-    study = Study("siconos_suite", cases(args.backends, args.large, args.tol), run_case,
+    study = Study("siconos_suite", cases(args.backends, not args.skip_large, args.tol), run_case,
                   report, description=STUDY.description)
     res = run_study(study, HERE / "results", executor=args.executor)
     print(res.report.read_text())
