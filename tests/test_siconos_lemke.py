@@ -21,11 +21,12 @@ LEMKE_LIMIT = {
     "lcp_CPS_3",
 }
 LCP_FILES = sorted(p.stem for p in (DATA / "lcp").glob("*.dat")) if DATA.is_dir() else []
-# The 2020-contact granular flow is left to studies/: its W is printed with 6 digits
-# (smallest eigenvalue −3.9e-3 of 1.7e4) and a full Lemke run takes minutes.
-FC2D_FILES = sorted(
-    p.stem for p in (DATA / "fc2d").glob("*.dat") if "02020" not in p.stem
-) if DATA.is_dir() else []
+# The 2020-contact granular flow (n = 6060; its W is printed with 6 digits, smallest
+# eigenvalue −3.9e-3 of 1.7e4) takes about half a minute: marked slow.
+FC2D_FILES = [
+    pytest.param(p.stem, marks=pytest.mark.slow) if "02020" in p.stem else p.stem
+    for p in sorted((DATA / "fc2d").glob("*.dat"))
+] if DATA.is_dir() else []
 
 
 @pytest.mark.parametrize("name", LCP_FILES)
