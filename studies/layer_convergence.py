@@ -9,9 +9,12 @@ threshold (the smallest λ₁ with slip on reloading, by bisection over λ₁). 
 C&B's −1.4445 … −0.4 and 0.4039 … 1.4391, reload threshold within 2 % of 3.1. It also runs
 every installed backend on the paper mesh and compares its events with Lemke's.
 
-Run: ``python studies/layer_convergence.py`` (about 10 minutes on a busy 2-core machine;
-``--quick`` for refine ≤ 2; ``--reuse`` keeps the cases of the CSV and reruns only the
-backends), writing ``studies/results/layer_convergence.{csv,md}``.
+Run: ``lcpfric study layer_convergence [--executor processes]`` (under a minute serially
+on a busy 2-core machine), or ``python studies/layer_convergence.py [--quick]`` (refine ≤ 2).
+The study engine (:mod:`lcpfric.study`) journals each case as it finishes, so an interrupted
+run resumes and a case that raises is recorded; it writes
+``studies/results/layer_convergence.{jsonl,csv,md}``. The backend cases stop a backend after
+``BACKEND_SECONDS`` (an alarm signal: serial and processes executors).
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ import pandas as pd
 import lcpfric
 from lcpfric.scenes.layer import COMNINOU_BARBER, layer, reload_threshold, run
 from lcpfric.scenes.report import backend_rows, markdown_table
+from lcpfric.study import Study, run_study
 from lcpfric.testing import time_limit
 
 OUT = os.path.join(os.path.dirname(__file__), "results")
@@ -35,17 +39,24 @@ CB = COMNINOU_BARBER
 GOALS = dict(first_slip=0.005, zone=0.05, threshold=0.02)  # issue 6
 
 
-def cases(quick: bool):
+def cases(quick: bool = False) -> list[dict]:
     refs = (1, 2) if quick else (1, 2, 4, 8)
-    out = [dict(study="refine", refine=r) for r in refs]
+    out = [dict(part="mesh", series="refine", refine=r) for r in refs]
     r = refs[-1] if quick else 4
-    out += [dict(study="layer length", refine=r, half_length=h) for h in (8.0, 32.0)]
-    out += [dict(study="block size", refine=r, block=b) for b in (40.0, 160.0)]
+    out += [dict(part="mesh", series="layer length", refine=r, half_length=h)
+            for h in (8.0, 32.0)]
+    out += [dict(part="mesh", series="block size", refine=r, block=b) for b in (40.0, 160.0)]
+    out += [dict(part="backend", backend=b) for b in lcpfric.available_backends()]
     return out
 
 
+def run_case(case: dict) -> dict:
+    row = one(case) if case["part"] == "mesh" else backend(case["backend"])
+    return {k: v for k, v in row.items() if k not in case}
+
+
 def one(case: dict) -> dict:
-    kw = {k: v for k, v in case.items() if k != "study"}
+    kw = {k: v for k, v in case.items() if k not in ("part", "series")}
     t0 = time.perf_counter()
     sc = layer(**kw)
     t1 = time.perf_counter()
@@ -54,7 +65,7 @@ def one(case: dict) -> dict:
     thr, trials = reload_threshold(sc, rtol=2e-4)
     t3 = time.perf_counter()
     p = sc.params
-    return dict(study=case["study"], refine=p["refine"], nodes=sc.problem.k,
+    return dict(refine=p["refine"], nodes=sc.problem.k,
                 quads_layer=sc.quads[0], quads_half=sc.quads[1],
                 half_length=p["half_length"], block=p["block"],
                 first_slip=res.first_slip, back_slip=res.back_slip,
@@ -67,27 +78,26 @@ def one(case: dict) -> dict:
 BACKEND_SECONDS = 120  # per backend; the slowest that finishes takes about 1 s
 
 
-def backends() -> list[dict]:
+def backend(name: str) -> dict:
+    """One backend on the paper mesh against Lemke (the ``lemke`` case: the reference)."""
     sc = layer()
     ref = run(sc, "lemke")
-    others = {}
-    for name in lcpfric.available_backends():
-        if name == "lemke":
-            continue
-        try:
-            with warnings.catch_warnings(), time_limit(BACKEND_SECONDS):
-                warnings.simplefilter("ignore")
-                others[name] = run(sc, name, tol=1e-8, accuracy="high")
-        except lcpfric.LcpfricError as exc:  # "step j: the solve at λ = … failed (why)"
-            msg = str(exc)
-            others[name] = f"{msg.split(':', 1)[0]}, {msg.split('failed (', 1)[-1][:-1]}"
-        except TimeoutError as exc:
-            others[name] = str(exc)
-    return backend_rows(ref, others)
+    if name == "lemke":
+        return backend_rows(ref, {})[0]
+    try:
+        with warnings.catch_warnings(), time_limit(BACKEND_SECONDS):
+            warnings.simplefilter("ignore")
+            res = run(sc, name, tol=1e-8, accuracy="high")
+    except lcpfric.LcpfricError as exc:  # "step j: the solve at λ = … failed (why)"
+        msg = str(exc)
+        res = f"{msg.split(':', 1)[0]}, {msg.split('failed (', 1)[-1][:-1]}"
+    except TimeoutError as exc:
+        res = str(exc)
+    return backend_rows(ref, {name: res})[1]
 
 
 def goals(df: pd.DataFrame) -> list[dict]:
-    f = df[df.study == "refine"].iloc[-1]
+    f = df[df.series == "refine"].sort_values("refine").iloc[-1]
     zone_err = max(abs(f.A_lo - CB["zone_A"][0]), abs(f.A_hi - CB["zone_A"][1]),
                    abs(f.B_lo - CB["zone_B"][0]), abs(f.B_hi - CB["zone_B"][1]))
     rows = [
@@ -103,7 +113,7 @@ def goals(df: pd.DataFrame) -> list[dict]:
 
 def notes(df: pd.DataFrame, bk: list[dict]) -> list[str]:
     """What the series show, computed from the table."""
-    ref = df[df.study == "refine"]
+    ref = df[df.series == "refine"].sort_values("refine")
     mid = ref[ref.refine == 4] if (ref.refine == 4).any() else ref.iloc[[-1]]
     base = mid.iloc[0]
     out = ["## Notes", ""]
@@ -117,7 +127,7 @@ def notes(df: pd.DataFrame, bk: list[dict]) -> list[str]:
                "spacing, and the threshold varies by "
                f"{np.ptp(ref.threshold.to_numpy()) / ref.threshold.mean():.2%} over the series.")
     for study, col in (("layer length", "half_length"), ("block size", "block")):
-        sub = df[df.study == study]
+        sub = df[df.series == study]
         parts = [f"{col} {r[col]:g}: first slip {r.first_slip / base.first_slip - 1:+.2%}, "
                  f"threshold {r.threshold / base.threshold - 1:+.2%}" for _, r in sub.iterrows()]
         out.append(f"- Truncation ({study}, against {col} {base[col]:g} at "
@@ -131,32 +141,21 @@ def notes(df: pd.DataFrame, bk: list[dict]) -> list[str]:
     return out
 
 
-def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--reuse", action="store_true",
-                    help="take the cases from the committed CSV; rerun only the backends")
-    args = ap.parse_args(argv)
-    csv = os.path.join(OUT, "layer_convergence.csv")
-    if args.reuse:
-        df = pd.read_csv(csv)
-    else:
-        rows = []
-        for c in cases(args.quick):
-            rows.append(one(c))
-            print({k: rows[-1][k] for k in ("study", "nodes", "half_length", "block",
-                                             "first_slip", "threshold", "history_s")},
-                  flush=True)
-        df = pd.DataFrame(rows)
-        os.makedirs(OUT, exist_ok=True)
-        df.to_csv(csv, index=False)
-    bk = backends()
-    show = df[["study", "nodes", "half_length", "block", "first_slip", "back_slip", "A_lo",
-               "A_hi", "B_lo", "B_hi", "threshold", "steps", "history_s"]]
+def report(df: pd.DataFrame) -> str:
+    ok = df[df.status == "ok"]
+    mesh = ok[ok.part == "mesh"].copy()
+    mesh["order"] = mesh.series.map({"refine": 0, "layer length": 1, "block size": 2})
+    mesh = mesh.sort_values(["order", "nodes", "half_length", "block"])
+    bk = ok[ok.part == "backend"]
+    bk = pd.concat([bk[bk.backend == "lemke"], bk[bk.backend != "lemke"]])
+    bk = bk[["backend", "events", "same_sequence", "max_dlambda", "steps", "solve_s"]]
+    bk = bk.astype(object).where(bk.notna(), "—").to_dict("records")
+    failed = df[df.status == "failed"]
+    show = mesh[["series", "nodes", "half_length", "block", "first_slip", "back_slip", "A_lo",
+                 "A_hi", "B_lo", "B_hi", "threshold", "steps", "history_s"]]
     md = [
         "# Example 1: mesh convergence and truncation", "",
-        f"`python studies/layer_convergence.py{' --quick' if args.quick else ''}"
-        f"{' --reuse' if args.reuse else ''}` on "
+        f"`lcpfric study layer_convergence` on "
         f"{platform.processor() or platform.machine()}, Python {platform.python_version()}, "
         f"numpy {np.__version__}, lcpfric {lcpfric.__version__}. λ in units of P₀a, x in a; "
         "zone ends midway between the outermost slipping node and its sticking neighbour; "
@@ -164,14 +163,31 @@ def main(argv=None) -> None:
         "Comninou & Barber (1983): first slip 2.03, zone A −1.4445 … −0.4, zone B 0.4039 … "
         "1.4391, threshold 3.1. Paper: 2.054, −1.5 … −0.5, back slip −2.057, 0.5 … 1.5, "
         "3.051.", "",
-        "## Goals (finest mesh of the refinement series)", "", markdown_table(goals(df)),
-        "## All cases", "", markdown_table(show.to_dict("records")), *notes(df, bk),
+        "## Goals (finest mesh of the refinement series)", "", markdown_table(goals(mesh)),
+        "## All cases", "", markdown_table(show.to_dict("records")), *notes(mesh, bk),
         "## Backends on the paper mesh (tresca fixed point, accuracy high, certificate 1e-8)",
         "", markdown_table(bk),
     ]
-    with open(os.path.join(OUT, "layer_convergence.md"), "w", encoding="utf-8") as f:
-        f.write("\n".join(md))
-    print("\n".join(md))
+    if len(failed):
+        md += ["## Cases that raised", "",
+               markdown_table(failed[["part", "series", "backend", "error"]]
+                              .astype(object).where(failed.notna(), "").to_dict("records"))]
+    return "\n".join(md)
+
+
+STUDY = Study("layer_convergence", cases, run_case, report,
+              description="Example 1 against mesh size and truncation; every backend.")
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--executor", default="serial")
+    args = ap.parse_args(argv)
+    study = Study("layer_convergence", cases(args.quick), run_case, report,
+                  description=STUDY.description)
+    res = run_study(study, OUT, executor=args.executor)
+    print(res.report.read_text())
 
 
 if __name__ == "__main__":
