@@ -29,6 +29,9 @@ _EXPECTED = {"P": (NodeStatus.OPEN,), "D_n": _CLOSED, "T+": (NodeStatus.SLIP_PLU
 
 
 
+_ZERO = 1e-9  # relative: a basic value this small is zero (rate_solutions' tol, as called)
+
+
 def _zero_point(problem, state):
     """``(w, z)`` of the increment LCP from ``state`` at zero increment."""
     k, m, mu = problem.k, problem.m, problem.mu
@@ -63,8 +66,11 @@ def _start_on(lcp0, basis, g, w0, z0, length, tol, factor=None):
             or np.abs(Dn - z0[:k]).max() > scale or np.abs(DT).max() > scale):
         return None  # another solution of the same LCP: not the state we are at
     h_ev, idx = ratio_test(x0, dx, mask)
-    if h_ev <= 1e-12 * length:
-        return None  # feasible at zero but not beyond: the wrong directional basis
+    if idx is not None and (x0[idx] <= _ZERO * max(1.0, np.abs(x0).max())
+                            or h_ev <= 1e-12 * length):
+        # the blocking value is zero already (to the rate problem's tolerance: what is left
+        # is round-off): feasible at zero but not beyond, the wrong directional basis
+        return None
     return x0, dx, mask, h_ev, idx
 
 
@@ -181,8 +187,8 @@ def sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
         h_rem = abs(b - lam)
         lcp0 = run.lcp(state, lam)
         w0, z0 = _zero_point(problem, state)
-        atol0 = 1e-9 * max(1.0, w0.max(), z0.max())
-        sols = rate_solutions(lcp0, w0, z0, g, tol=1e-9, factor=run.factor)
+        atol0 = _ZERO * max(1.0, w0.max(), z0.max())
+        sols = rate_solutions(lcp0, w0, z0, g, tol=_ZERO, factor=run.factor)
         breakdown = None if sols is None else _rate_breakdown(lcp0, sols, w0, z0, atol0)
         rate = -1 if sols is None else len(sols)
         if breakdown is not None and on_breakdown == "stop":

@@ -12,7 +12,8 @@ difference is ``±(e_j + M[:, j])`` and its image under ``C₀⁻¹`` is compute
 cached. A solve costs one LU solve plus O(n·|J|); a change of basis costs O(|J|³) plus one LU
 solve per column never seen before. When ``|J|`` exceeds ``max_rank`` or ``S`` is
 ill-conditioned (``rcond(S) < 1e-10``, where the update would lose accuracy) the basis is
-refactorized from scratch, and a basis whose own LU has a pivot below ``1e-13`` of the
+refactorized from scratch (an LU of its block ``M[X, X]`` of basic ``w`` only: the other
+columns are unit vectors), and a basis whose own LU has a pivot below ``1e-13`` of the
 largest raises :class:`~lcpfric.sensitivity.SingularBasis` naming the dependent pair.
 """
 
@@ -44,33 +45,50 @@ class SingularBasis(ArithmeticError):
 
 class _Base:
     """One LU of ``C₀`` and the cache of ``C₀⁻¹ Δ_j``, ``Δ_j`` the change of column ``j`` when
-    its pair is exchanged (``±(e_j + M[:, j])``)."""
+    its pair is exchanged (``±(e_j + M[:, j])``).
+
+    ``C₀`` has unit columns where ``z`` is basic, so only its principal block is factorized:
+    with ``X`` the basic ``w`` and ``Z`` the basic ``z``, ``C₀ x = v`` is
+    ``−M[X, X] x_X = v_X`` and ``x_Z = v_Z + M[Z, X] x_X`` (an LU of ``|X|³`` instead of
+    ``n³``; ``det C₀ = ±det M[X, X]``)."""
 
     def __init__(self, lcp, basis: np.ndarray):
         self.lcp, self.M, self.basis = lcp, lcp.M, basis
-        C = lcp.basis_matrix(basis)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", sla.LinAlgWarning)  # singularity is checked below
-            self.lu = sla.lu_factor(C, check_finite=False)
-        d = np.abs(np.diag(self.lu[0]))
-        if not d.min() > _SINGULAR * max(d.max(), 1e-300):
-            _, _, vt = np.linalg.svd(C)
-            i = int(np.argmax(np.abs(vt[-1])))
-            raise SingularBasis(i, lcp.blocks.label(i, "w" if basis[i] else "z")
-                                if lcp.blocks is not None else f"column {i}")
+        self.X, self.Z = np.flatnonzero(basis), np.flatnonzero(~basis)
+        self.MZX = lcp.M[np.ix_(self.Z, self.X)]
+        self.lu = None
+        if self.X.size:
+            K = -lcp.M[np.ix_(self.X, self.X)]
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", sla.LinAlgWarning)  # checked below
+                self.lu = sla.lu_factor(K, check_finite=False)
+            d = np.abs(np.diag(self.lu[0]))
+            if not d.min() > _SINGULAR * max(d.max(), 1e-300):
+                _, _, vt = np.linalg.svd(K)
+                i = int(self.X[np.argmax(np.abs(vt[-1]))])
+                raise SingularBasis(i, lcp.blocks.label(i, "w" if basis[i] else "z")
+                                    if lcp.blocks is not None else f"column {i}")
         self.slot = np.full(lcp.n, -1, dtype=np.int64)  # column of U holding j, or −1
         self.U = np.empty((lcp.n, 0), order="F")
         self.used = 0
         self._g = None
 
     def solve(self, V: np.ndarray) -> np.ndarray:
-        lu, piv = self.lu
-        if V.ndim == 2 and V.shape[1] <= 3:  # column by column: measured 2× faster for 2–3
-            out = np.empty(V.shape, order="F")  # columns than OpenBLAS' multi-column path
-            for j in range(V.shape[1]):
-                out[:, j] = dgetrs(lu, piv, V[:, j])[0]
+        out = np.empty(V.shape, order="F")
+        if self.lu is None:
+            out[...] = V
             return out
-        return dgetrs(lu, piv, V)[0]
+        lu, piv = self.lu
+        VX = V[self.X]
+        if V.ndim == 2 and V.shape[1] <= 3:  # column by column: measured 2× faster for 2–3
+            xX = np.empty(VX.shape, order="F")  # columns than OpenBLAS' multi-column path
+            for j in range(V.shape[1]):
+                xX[:, j] = dgetrs(lu, piv, VX[:, j])[0]
+        else:
+            xX = dgetrs(lu, piv, VX)[0]
+        out[self.X] = xX
+        out[self.Z] = V[self.Z] + self.MZX @ xX
+        return out
 
     def direction(self, g: np.ndarray) -> np.ndarray:
         """``C₀⁻¹ g``, memoized: a path solves for the same load direction at every step."""
