@@ -119,8 +119,8 @@ class BasisFactor:
 
     ``BasisFactor(lcp, basis)`` factorizes; :meth:`with_basis` gives the factor of another
     basis of the same ``M``, by update when it is near, and :meth:`solve` applies ``C⁻¹``.
-    The attributes ``M`` and ``basis`` let :func:`~lcpfric.sensitivity.basic_values` and
-    the Lemke backend recognise which system it factorizes.
+    The attributes ``M`` and ``basis`` let :func:`~lcpfric.sensitivity.basic_values`
+    recognise which system it factorizes.
     """
 
     def __init__(self, lcp, basis, *, max_rank: int | None = None, _base: _Base | None = None):
@@ -196,10 +196,6 @@ class BasisFactor:
         J = np.asarray(J, dtype=np.int64)
         sign = np.where(self.basis[J] == self._base.basis[J], 1.0, -1.0)  # back, not forth
         return self.from_base(self._base.images(J)) * sign
-
-    def shares_base(self, other) -> bool:
-        """Whether ``other`` is an update of the same factorization (see :meth:`from_base`)."""
-        return isinstance(other, BasisFactor) and other._base is self._base
 
 
 class _Refactor(Exception):

@@ -33,7 +33,8 @@ step
 ``C⁻¹`` comes from one :class:`~lcpfric.basis.BasisFactor` carried along the path: an LU of
 some earlier basis, updated by the Woodbury formula in the few columns where the current one
 differs, so that a step costs O(n²) (one triangular solve for ``r₀``; ``C₀⁻¹ g`` is kept)
-and an LU is needed only every ``n/8`` exchanged columns or so.
+and an LU (of the block of basic ``w`` only) is needed only every ``n/8`` exchanged
+columns or so.
 
 Within a step the basis is fixed, every basic value is linear in Δλ and each slipping node
 slips one way, so the steps reproduce the quasi-static path exactly.
