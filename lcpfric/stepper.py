@@ -160,7 +160,8 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
            first_increment: float | None = None, tol: float = 1e-10,
            on_failure: str = "raise", increments: int | None = None,
            on_breakdown: str = "continue", min_increment: float = 1e-9,
-           blas_threads: int | None = 1, max_steps: int = 10_000, predict: bool | None = None,
+           blas_threads: int | None = 1, max_steps: int | None = None,
+           predict: bool | None = None,
            **native) -> Path:
     """Follow ``history`` on ``problem`` and return the :class:`~lcpfric.Path`.
 
@@ -199,9 +200,11 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
     min_increment : float
         Relative to the segment length: the smallest trial increment before a jump is
         reported (used when the rate problem is too large to enumerate).
-    max_steps : int
+    max_steps : int, optional
         A path longer than this is recorded as a failure (a backend whose solutions never
-        yield a usable basis would otherwise crawl on in minimal increments).
+        yield a usable basis would otherwise crawl on in minimal increments). Default:
+        ``max(10 000, 20 k × segments)``, room for every node to change status a few times
+        per segment (the k = 400 chain's full cycle takes 1133 steps).
     predict : bool, optional
         Take each step's basis from the last event's pivot (see the module docstring)
         before asking the backend. Default: for ``"lemke"``, whose warm-started solve makes
@@ -229,9 +232,13 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
         raise InputError(f"increments: must be an integer ≥ 1, got {increments!r}")
     if not (min_increment > 0):
         raise InputError(f"min_increment: must be > 0, got {min_increment!r}")
+    if max_steps is not None and not (isinstance(max_steps, int | np.integer)
+                                      and max_steps >= 1):
+        raise InputError(f"max_steps: must be an integer ≥ 1, got {max_steps!r}")
     name = backend if isinstance(backend, str) else getattr(backend, "__name__", "custom")
     run = _Run(problem, history, backend, tol, native)
-    run.max_steps = int(max_steps)
+    run.max_steps = int(max_steps) if max_steps is not None else max(
+        10_000, 20 * problem.k * len(history.segments))
     run.predict = bool(backend == "lemke") if predict is None else bool(predict)
     failure = stopped = None
     with blas_limit(blas_threads):

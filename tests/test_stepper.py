@@ -307,6 +307,8 @@ def test_failure_recorded_returns_the_partial_path():
     (dict(strategy="adaptive"), "strategy"),
     (dict(on_failure="ignore"), "on_failure"),
     (dict(strategy="fixed", increments=0), "increments"),
+    (dict(max_steps=0), "max_steps"),
+    (dict(max_steps=2.5), "max_steps"),
 ])
 def test_bad_arguments(kwargs, field):
     with pytest.raises(InputError, match=field):
