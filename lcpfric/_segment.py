@@ -43,28 +43,20 @@ def _zero_point(problem, state):
 
 def _start_on(lcp0, basis, g, w0, z0, length, tol, factor=None):
     """``(x0, dx, mask, h_event, index)`` when ``basis`` reproduces the state at zero
-    increment (``x₀ = C⁻¹r₀`` feasible and equal to it, within ``max(1e-8, 100 tol)``: the
-    state is only as exact as the solve that made it) and stays feasible for a positive
-    increment; None otherwise. Raises SingularBasis."""
+    increment (``x₀ = C⁻¹r₀`` equal to the state's values, within ``max(1e-8, 100 tol)``
+    relative: the state is only as exact as the solve that made it) and stays feasible for a
+    positive increment; None otherwise. Raises SingularBasis."""
     if isinstance(factor, BasisFactor) and factor.M is lcp0.M:
         factor = factor.with_basis(basis)
         x0, dx = factor.solve(lcp0.r), factor.direction(g)
     else:
         x0, dx = basic_values(lcp0, basis, lcp0.r, g, factor=factor)
-    mask = signed_mask(lcp0, basis)
+    # the basic values must be the state's own (w0, z0 from the state; then they are also
+    # feasible, as those are): another solution of the same LCP is not the state we are at
     scale = max(1.0, np.abs(x0).max()) * max(1e-8, 100 * tol)
-    if np.any(x0[mask] < -scale):
+    if np.abs(x0 - np.where(basis, w0, z0)).max() > scale:
         return None
-    # the physical values of x0 (as canonical_point writes them) against the state's
-    k = lcp0.blocks.k
-    b, xk = basis[:3 * k].reshape(3, k), x0[:3 * k].reshape(3, k)
-    P = np.where(b[0], xk[0], 0.0)
-    Tp = np.where(b[0] & b[1], xk[1], 0.0)  # T+ = 0 at open nodes
-    Dn = np.where(b[0], 0.0, xk[0])
-    DT = np.where(b[1], 0.0, xk[1]) - np.where(b[2], xk[2], 0.0)
-    if (np.abs(P - w0[:k]).max() > scale or np.abs(Tp - w0[k:2 * k]).max() > scale
-            or np.abs(Dn - z0[:k]).max() > scale or np.abs(DT).max() > scale):
-        return None  # another solution of the same LCP: not the state we are at
+    mask = signed_mask(lcp0, basis)
     h_ev, idx = ratio_test(x0, dx, mask)
     if idx is not None and (x0[idx] <= _ZERO * max(1.0, np.abs(x0).max())
                             or h_ev <= 1e-12 * length):
