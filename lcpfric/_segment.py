@@ -42,23 +42,24 @@ def _zero_point(problem, state):
 
 
 def _start_on(lcp0, basis, g, w0, z0, length, tol, factor=None):
-    """``(x0, dx, mask, h_event, index)`` when ``basis`` reproduces the state at zero
-    increment (``x₀ = C⁻¹r₀`` equal to the state's values, within ``max(1e-8, 100 tol)``
-    relative: the state is only as exact as the solve that made it) and stays feasible for a
-    positive increment; None otherwise. Raises SingularBasis."""
+    """``(x0, dx, mask, h_event, index)`` when ``basis`` holds at the state and stays
+    feasible for a positive increment; None otherwise. Raises SingularBasis.
+
+    The state solves the increment LCP at zero increment (``z0 = M w0 + r0``, to its
+    certificate), so a basis holds there exactly when every non-basic member is zero in the
+    state (within ``max(1e-8, 100 tol)`` relative: the state is only as exact as the solve
+    that made it); its basic values ``x₀ = C⁻¹r₀`` are then the state's own."""
+    x0 = np.where(basis, w0, z0)
+    scale = max(1.0, x0.max()) * max(1e-8, 100 * tol)
+    if np.where(basis, z0, w0).max() > scale:
+        return None  # a value the basis calls zero is not: not the state we are at
     if isinstance(factor, BasisFactor) and factor.M is lcp0.M:
-        factor = factor.with_basis(basis)
-        x0, dx = factor.solve(lcp0.r), factor.direction(g)
+        dx = factor.with_basis(basis).direction(g)
     else:
-        x0, dx = basic_values(lcp0, basis, lcp0.r, g, factor=factor)
-    # the basic values must be the state's own (w0, z0 from the state; then they are also
-    # feasible, as those are): another solution of the same LCP is not the state we are at
-    scale = max(1.0, np.abs(x0).max()) * max(1e-8, 100 * tol)
-    if np.abs(x0 - np.where(basis, w0, z0)).max() > scale:
-        return None
+        (dx,) = basic_values(lcp0, basis, g, factor=factor)
     mask = signed_mask(lcp0, basis)
     h_ev, idx = ratio_test(x0, dx, mask)
-    if idx is not None and (x0[idx] <= _ZERO * max(1.0, np.abs(x0).max())
+    if idx is not None and (x0[idx] <= _ZERO * max(1.0, x0.max())
                             or h_ev <= 1e-12 * length):
         # the blocking value is zero already (to the rate problem's tolerance: what is left
         # is round-off): feasible at zero but not beyond, the wrong directional basis

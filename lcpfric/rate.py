@@ -18,6 +18,7 @@ import itertools
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.lapack import dgecon, dgetrf
 
 from .basis import BasisFactor, SingularBasis
 from .sensitivity import _NODE_BASIS, NodeStatus, _blocks, physical_rates, signed_mask
@@ -186,9 +187,11 @@ def _combo_rates(y, T, J, toggled):
 
 
 def _well_posed(T, J, toggled) -> bool:
-    """A combination's basis is not so ill-conditioned (capacitance ``cond > 1e12``) that
-    its rates mean nothing."""
-    return bool(np.linalg.cond(_capacitance(T, J, toggled.astype(float))) <= 1e12)
+    """A combination's basis is not so ill-conditioned (capacitance ``rcond < 1e-12``, in
+    the 1-norm, LAPACK's estimate) that its rates mean nothing."""
+    A = _capacitance(T, J, toggled.astype(float))
+    lu, _, info = dgetrf(A)
+    return info == 0 and dgecon(lu, np.abs(A).sum(axis=0).max(), norm="1")[0] >= 1e-12
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,10 @@ Problem: :func:`lcpfric.springs.chain` (k nodes under a preload, then a full tan
 0 → 1 → −1 → 1, every node slipping in turn), n = 3k. The baseline is one cold Lemke solve of
 the preload LCP (median of ``repeat``), timed in the same run; the ratio is (time of the
 whole path) / (steps × cold solve), the path timed as the median of ``repeat`` runs (of
-one with ``--trial``). Rows: the default stepper (the next basis predicted from the event's
+one with ``--trial``). The preload LCP is the cheapest of the path (the crash start solves
+it with no pivot); the last column is the ratio against the median cold solve of 15 of the
+path's own increment LCPs (the state at a step, the load of the next), which is what
+solving every increment from scratch would cost. Rows: the default stepper (the next basis predicted from the event's
 pivot, the backend called only where no prediction holds) and, with ``--trial``, the same
 path with a backend solve at a trial increment at every step (``predict=False``). Only
 ratios are reported: the machine is noisy.
@@ -25,6 +28,7 @@ import numpy as np
 
 import lcpfric
 from lcpfric import springs
+from lcpfric.problem import ContactState
 
 HERE = Path(__file__).resolve().parent
 CYCLE = [0.0, 1.0, -1.0, 1.0]
@@ -47,11 +51,19 @@ def measure(k: int, repeat: int, predict: bool = True) -> dict:
                           repeat if predict else 1)
     steps = len(path.steps)
     events = sum(1 for _, e in path.events() if str(e.kind) == "status change")
+    path_cold = []
+    for j in np.linspace(1, steps - 2, 15).astype(int):
+        st, nxt = path.steps[j], path.steps[j + 1]
+        state = ContactState(st.load, st.P, st.S_T, st.D_n, st.slip, st.q)
+        lcp_j = prob.lcp(state, nxt.load)
+        path_cold.append(_timed(lambda lcp_j=lcp_j: lcpfric.solve(lcp_j), 1)[1])
     solves = sum(st.solves for st in path.steps)
     return dict(k=k, n=lcp.n, mode="predicted" if predict else "trial solves",
                 cold_ms=cold_t * 1e3, cold_pivots=s.iterations, steps=steps, events=events,
                 solves=solves, path_s=t_path, per_step_ms=t_path / steps * 1e3,
-                ratio=t_path / steps / cold_t, complete=path.complete)
+                ratio=t_path / steps / cold_t, complete=path.complete,
+                path_cold_ms=float(np.median(path_cold)) * 1e3,
+                ratio_path=t_path / steps / float(np.median(path_cold)))
 
 
 def main(argv=None):
@@ -67,11 +79,13 @@ def main(argv=None):
         if args.trial:
             rows.append(measure(k, args.repeat, predict=False))
     lines = ["| k | n | stepper | cold solve ms (pivots) | steps | status-change events | "
-             "backend solves | path s | per step ms | per step / cold |", "|" + "---|" * 10]
+             "backend solves | path s | per step ms | per step / cold | cold solve of path "
+             "LCPs ms | per step / that |", "|" + "---|" * 12]
     for r in rows:
         lines.append(f"| {r['k']} | {r['n']} | {r['mode']} | {r['cold_ms']:.1f} "
                      f"({r['cold_pivots']}) | {r['steps']} | {r['events']} | {r['solves']} | "
-                     f"{r['path_s']:.2f} | {r['per_step_ms']:.2f} | {r['ratio']:.3f} |")
+                     f"{r['path_s']:.2f} | {r['per_step_ms']:.2f} | {r['ratio']:.3f} | "
+                     f"{r['path_cold_ms']:.1f} | {r['ratio_path']:.3f} |")
     table = "\n".join(lines)
     print(table)
     out = HERE / "results" / "bench_stepper.md"
