@@ -7,13 +7,12 @@ Problem: :func:`lcpfric.springs.chain` (k nodes under a preload, then a full tan
 0 → 1 → −1 → 1, every node slipping in turn), n = 3k. The baseline is one cold Lemke solve of
 the preload LCP (median of ``repeat``), timed in the same run; the ratio is (time of the
 whole path) / (steps × cold solve), the path timed as the median of ``repeat`` runs (of
-one with ``--trial``). The preload LCP is the cheapest of the path (the crash start solves
-it with no pivot); the last column is the ratio against the median cold solve of 15 of the
-path's own increment LCPs (the state at a step, the load of the next), which is what
-solving every increment from scratch would cost. Rows: the default stepper (the next basis predicted from the event's
-pivot, the backend called only where no prediction holds) and, with ``--trial``, the same
-path with a backend solve at a trial increment at every step (``predict=False``). Only
-ratios are reported: the machine is noisy.
+one with ``--trial``). The last two columns take instead the median cold solve of 15 of the
+path's own increment LCPs (the state at a step, the load of the next): what solving every
+increment from scratch would cost. Rows: the default stepper (the next basis predicted from
+the event's pivot, the backend called only where no prediction holds) and, with
+``--trial``, the same path with a backend solve at a trial increment at every step
+(``predict=False``). Only ratios are reported: the machine is noisy.
 """
 
 from __future__ import annotations
