@@ -5,7 +5,7 @@ Run: ``python studies/bench_stepper.py [--sizes 100 400] [--repeat 3] [--trial]`
 
 Problem: :func:`lcpfric.springs.chain` (k nodes under a preload, then a full tangential cycle
 0 → 1 → −1 → 1, every node slipping in turn), n = 3k. The baseline is one cold Lemke solve of
-the preload LCP (median of ``repeat``), timed in the same run; the ratio is (time of the
+the preload LCP (median of at least 9), timed in the same run; the ratio is (time of the
 whole path) / (steps × cold solve), the path timed as the median of ``repeat`` runs (of
 one with ``--trial``). The last two columns take instead the median cold solve of 15 of the
 path's own increment LCPs (the state at a step, the load of the next): what solving every
@@ -45,7 +45,7 @@ def _timed(fn, repeat):
 def measure(k: int, repeat: int, predict: bool = True) -> dict:
     prob = springs.chain(k, seed=1)
     lcp = prob.lcp()
-    s, cold_t = _timed(lambda: lcpfric.solve(lcp), max(repeat, 3))
+    s, cold_t = _timed(lambda: lcpfric.solve(lcp), max(repeat, 9))  # noisy: many
     path, t_path = _timed(lambda: lcpfric.follow(prob, CYCLE, predict=predict),
                           repeat if predict else 1)
     steps = len(path.steps)
