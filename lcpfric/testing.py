@@ -24,7 +24,7 @@ from .errors import InputError
 from .lcp import LCP
 from .problem import ContactProblem
 
-__all__ = ["random_friction_problem", "enumerate_lcp", "time_limit"]
+__all__ = ["random_friction_problem", "complementary_bases", "enumerate_lcp", "time_limit"]
 
 
 def _flexibility(k: int, rng: np.random.Generator, coupling: float):
@@ -111,27 +111,25 @@ def random_friction_problem(
     return ContactProblem(beta=beta, F_t=F_t, A_n=A_n, A_t=A_t, HF=HF, **fields)
 
 
-def enumerate_lcp(lcp: LCP, *, tol: float = 1e-9) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Every complementary basic solution ``(w, z)`` of a small LCP (n ≤ 14).
-
-    Each of the 2ⁿ bases is tried: the basic values solve ``C x = r`` (see
-    :meth:`LCP.basis_matrix`); nonsingular bases with ``x ≥ −tol·scale`` give a solution.
-    """
-    n = lcp.n
-    if n > 14:
-        raise InputError(f"lcp: enumeration is for n ≤ 14, got n = {n}")
-    scale = max(1.0, float(np.max(np.abs(lcp.r))))
-    out = []
-    for bits in itertools.product((False, True), repeat=n):
+def complementary_bases(lcp: LCP, *, cond: float = 1e12):
+    """Each nonsingular complementary basis of a small LCP and its basic values:
+    ``(basis, x)`` with ``C x = r`` (:meth:`LCP.basis_matrix`), for the 2ⁿ bases whose
+    ``C`` has a condition number ≤ ``cond``. Feasibility is left to the caller."""
+    for bits in itertools.product((False, True), repeat=lcp.n):
         basis = np.array(bits)
         C = lcp.basis_matrix(basis)
-        if np.linalg.cond(C) > 1e12:
-            continue
-        x = np.linalg.solve(C, lcp.r)
-        if np.min(x) >= -tol * scale:
-            w, z = lcp.point_from_basis(basis, np.maximum(x, 0.0))
-            out.append((w, z))
-    return out
+        if np.linalg.cond(C) <= cond:
+            yield basis, np.linalg.solve(C, lcp.r)
+
+
+def enumerate_lcp(lcp: LCP, *, tol: float = 1e-9) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Every complementary basic solution ``(w, z)`` of a small LCP (n ≤ 14): the bases
+    of :func:`complementary_bases` with ``x ≥ −tol·scale``."""
+    if lcp.n > 14:
+        raise InputError(f"lcp: enumeration is for n ≤ 14, got n = {lcp.n}")
+    scale = max(1.0, float(np.max(np.abs(lcp.r))))
+    return [lcp.point_from_basis(basis, np.maximum(x, 0.0))
+            for basis, x in complementary_bases(lcp) if np.min(x) >= -tol * scale]
 
 
 @contextlib.contextmanager

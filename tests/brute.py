@@ -2,43 +2,26 @@
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 
+from lcpfric.lcp import LCP
 from lcpfric.sensitivity import NodeStatus
 from lcpfric.solution import BackendResult, Status
+from lcpfric.testing import complementary_bases
 
 
 def all_solutions(M, r, tol=1e-9):
     """Every basic solution ``w`` of ``z = M w + r`` over the 2ⁿ complementary bases
     (n ≤ 14), by dense solves independent of any backend."""
-    M = np.asarray(M, float)
-    r = np.asarray(r, float)
-    n = r.size
-    out = []
-    for bits in itertools.product((False, True), repeat=n):
-        b = np.array(bits)
-        C = np.eye(n)
-        C[:, b] = -M[:, b]
-        if abs(np.linalg.det(C)) < 1e-12:
-            continue
-        x = np.linalg.solve(C, r)
-        if x.min() >= -tol:
-            out.append(np.where(b, x, 0.0))
-    return out
+    lcp = LCP(np.asarray(M, float), np.asarray(r, float))
+    return [np.where(b, x, 0.0) for b, x in complementary_bases(lcp) if x.min() >= -tol]
 
 
 def brute(lcp, *, tol, max_iter=None, warm_start=None):
     """Every complementary basis in turn (n ≤ 12): the first with x ≥ 0, else the one
     with the least negative basic value (round-off at degenerate points)."""
     best = None
-    for bits in itertools.product([False, True], repeat=lcp.n):
-        b = np.array(bits)
-        C = lcp.basis_matrix(b)
-        if np.linalg.cond(C) > 1e12:
-            continue
-        x = np.linalg.solve(C, lcp.r)
+    for b, x in complementary_bases(lcp):
         if best is None or x.min() > best[1].min():
             best = (b, x)
         if x.min() >= 0.0:

@@ -1,6 +1,5 @@
 """Active set, dx/dλ = C⁻¹g, the ratio test and the rate problem (FORMULATION.md §5)."""
 
-import itertools
 
 import numpy as np
 import pytest
@@ -20,17 +19,13 @@ from lcpfric.sensitivity import (
     ratio_test,
 )
 from lcpfric.stepper import follow
+from lcpfric.testing import complementary_bases
 
 
 def all_solutions(lcp):
     """Physical values (P, S_T, D_n, D_T) of every solution of a tiny LCP."""
     out = []
-    for bits in itertools.product([False, True], repeat=lcp.n):
-        b = np.array(bits)
-        C = lcp.basis_matrix(b)
-        if np.linalg.cond(C) > 1e12:
-            continue
-        x = np.linalg.solve(C, lcp.r)
+    for b, x in complementary_bases(lcp):
         if x.min() >= -1e-13 * max(1.0, np.abs(x).max()):
             f = lcp.problem.forces(lcp.point_from_basis(b, x))
             out.append(np.concatenate([f.P, f.S_T, f.D_n, f.D_T]))

@@ -1,7 +1,6 @@
 """The sensitivity stepper against independent fine-increment paths (FORMULATION.md §5)."""
 
 import dataclasses
-import itertools
 
 import numpy as np
 import pytest
@@ -15,6 +14,7 @@ from lcpfric.path import EventKind
 from lcpfric.sensitivity import NodeStatus
 from lcpfric.solution import BackendResult, Status
 from lcpfric.stepper import follow
+from lcpfric.testing import complementary_bases
 
 CYCLE = LoadHistory([0, 1, -1, 1])  # loading, unloading through zero, reloading
 
@@ -237,12 +237,7 @@ def _solutions_near(prob, state, lam, eps):
     lcp = prob.lcp(state, lam)
     now = np.concatenate([state.P, state.S_T, state.gap])
     out = []
-    for bits in itertools.product([False, True], repeat=lcp.n):
-        b = np.array(bits)
-        C = lcp.basis_matrix(b)
-        if np.linalg.cond(C) > 1e12:
-            continue
-        x = np.linalg.solve(C, lcp.r)
+    for b, x in complementary_bases(lcp):
         if x.min() >= -1e-13:
             f = prob.forces(lcp.point_from_basis(b, x))
             out.append(np.max(np.abs(np.concatenate([f.P, f.S_T, f.D_n]) - now)) / eps)
