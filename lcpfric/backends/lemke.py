@@ -110,12 +110,12 @@ class LemkeFactor:
         else:
             Vk = V
         Vt = Vk / sc.dz[:, None]
-        Mx = sc.M[:, self.xs]
         XX = self.Kinv @ Vt[self.rs]
-        XX += self.Kinv @ (Vt[self.rs] + Mx[self.rs] @ XX)  # one step of refinement
-        Zt = Vt + Mx @ XX
-        Wt = np.zeros_like(Zt)
+        Wt = np.zeros_like(Vt)
         Wt[self.xs] = XX
+        XX += self.Kinv @ (Vt + sc.M @ Wt)[self.rs]  # one step of refinement
+        Wt[self.xs] = XX  # (products with all of M: no copy of its basic columns)
+        Zt = Vt + sc.M @ Wt
         basic = np.zeros(sc.n, dtype=bool)
         basic[self.xs] = True
         X_red = np.where(basic[:, None], Wt * sc.dw[:, None], Zt * sc.dz[:, None])
