@@ -26,9 +26,6 @@ _CLOSED = (NodeStatus.STICK, NodeStatus.SLIP_PLUS, NodeStatus.SLIP_MINUS)
 _EXPECTED = {"P": (NodeStatus.OPEN,), "D_n": _CLOSED, "T+": (NodeStatus.SLIP_PLUS,),
              "T-": (NodeStatus.SLIP_MINUS,), "D_T+": (NodeStatus.STICK,),
              "D_T-": (NodeStatus.STICK,)}
-
-
-
 _ZERO = 1e-9  # relative: a basic value this small is zero (rate_solutions' tol, as called)
 
 
@@ -225,7 +222,7 @@ def sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
         lam1 = b if end else lam + sgn * h
         h = abs(lam1 - lam)
         lcp1 = lcp0.with_rhs(lcp0.r + h * g)  # = run.lcp(state, lam1): r is linear in λ
-        atol = 1e-9 * max(1.0, np.abs(x0).max())
+        atol = _ZERO * max(1.0, np.abs(x0).max())
         w1, z1 = canonical_point(lcp1, basis, x0 + h * dx, atol=atol)
         if not lcp1.residuals(w1, z1).passes(tol):
             s1 = run.solve(lcp1, lam1)
