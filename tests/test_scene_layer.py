@@ -216,3 +216,18 @@ def test_bad_scene_parameters():
         layer(mu=-0.1)
     with pytest.raises(InputError, match="lambda1"):
         run(layer(), lambda1=-1.0)
+
+
+def test_trial_solves_and_predicted_bases_agree_on_a_fine_mesh_with_low_friction():
+    """μ = 0.2, λ₁ = 3.5, 153 nodes: 345 steps. Here a warm-started Lemke run once ended on a
+    basis infeasible by 1.6e-8 in the original units (within the scaled tolerance); the
+    backend now checks the certificate before it stops trying starts, and both ways of
+    finding the basis give the same path."""
+    sc = layer(refine=4, mu=0.2, lambda1=3.5)
+    hist = [0.0, 3.5, -3.5, 3.5]
+    fast = lcpfric.follow(sc.problem, hist)
+    slow = lcpfric.follow(sc.problem, hist, predict=False, on_failure="record")
+    assert slow.complete, slow.failure
+    assert len(fast.steps) == len(slow.steps) > 300
+    assert [s.status for s in fast.steps] == [s.status for s in slow.steps]
+    assert np.max(np.abs(fast.loads - slow.loads)) <= 1e-8  # exact breakpoints, both

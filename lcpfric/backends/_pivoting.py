@@ -271,6 +271,14 @@ def _choose_leaving(B: _Basis, aX, beta, first: bool, pivot_tol: float, art_rule
     return (t, -1, theta) if t < p else (-1, int(zrows[t - p]), theta)
 
 
+def feasible(B: _Basis, tol: float) -> bool:
+    """Whether the basis's values are ≥ −tol·max(1, ‖r‖∞) (free variables aside)."""
+    p = B.p
+    feas = tol * max(1.0, float(np.max(np.abs(B.r))))
+    xb = B.xX[:p][~B.free[B.xs[:p]]] if p else B.xX[:0]
+    return bool(xb.min(initial=np.inf) >= -feas and B.z[B.rpos < 0].min(initial=np.inf) >= -feas)
+
+
 def _start_from(B: _Basis, basis, factor, rng) -> bool:
     """Load a complementary basis; False if it is singular."""
     idx = np.flatnonzero(basis)
@@ -308,10 +316,7 @@ def _run(lcp, *, cap_iter, d, check_every, refactor_tol, pivot_tol, basis, facto
     if basis is not None and not _start_from(B, basis, factor, rng):
         return B, Status.NUMERICAL_ERROR, 0, "warm-start basis is singular"
     p = B.p
-    scale = max(1.0, float(np.max(np.abs(lcp.r))))
-    feas = tol * scale
-    xb = B.xX[:p][~B.free[B.xs[:p]]] if p else B.xX[:0]
-    if xb.min(initial=np.inf) >= -feas and B.z[B.rpos < 0].min(initial=np.inf) >= -feas:
+    if feasible(B, tol):
         return B, Status.SOLVED, 0, ""
     # the artificial column: −d cold; −C·1 from a warm basis (so that C⁻¹a = −1)
     if basis is None:

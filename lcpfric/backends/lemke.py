@@ -60,6 +60,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 
 from .._threads import blas_limit
 from ..errors import InputError
@@ -246,6 +247,9 @@ def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts):
         with blas_limit(threads):  # the pivots are BLAS-2; the crash's LUs are not pinned
             B, status, it, msg = _run(sc, basis=b, factor=fac, d=dd, **o)
         it_total += it
+        if status is Status.SOLVED and it and label != "cold" and not _holds(lcp, sc, B,
+                                                                            o["tol"]):
+            status = Status.NUMERICAL_ERROR  # rejected by the certificate: the next start
         extras["attempts"].append(dict(start=label, mixed=sc.keep is not None,
                                        status=status.value, pivots=it))
         if status is Status.SOLVED:
@@ -255,31 +259,53 @@ def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts):
     return sc, B, status, it_total, msg, extras
 
 
-def _result(lcp, sc, B, status, it, msg, extras, t0):
+def _holds(lcp, sc, B, tol) -> bool:
+    """After pivots from a warm or crash start, the final basis re-checked on a fresh
+    ``K⁻¹`` against the certificate of the LCP as given: the drift of the updated inverse,
+    or the scaled tolerances, can end a run on a basis that is infeasible by a little in the
+    original units; then the next start is tried (the last one, cold, is left to the
+    registry's certificate)."""
+    if lcp.residuals(_point(lcp, sc, B, True)[0]).passes(tol):
+        return True  # the common case: one residual, no refactorization
+    try:
+        B.refactor()
+    except (np.linalg.LinAlgError, sla.LinAlgWarning, ValueError):
+        return False
+    return lcp.residuals(_point(lcp, sc, B, True)[0]).passes(tol)
+
+
+def _point(lcp, sc, B, solved: bool):
+    """``(w, basis)`` of the LCP as given, from the final state of a run on ``sc``."""
     wr = sc.dw * B.w()
     basis_r = B.basis()
-    if status is Status.SOLVED:  # basic values are ≥ 0 up to round-off (free ones aside)
+    if solved:  # basic values are ≥ 0 up to round-off (free ones aside)
         wr = np.where(sc.free, wr, np.maximum(wr, 0.0)) if sc.free is not None else \
             np.maximum(wr, 0.0)
-    else:
-        extras["artificial"] = B.artificial_value()
     if sc.keep is None:
-        w, basis = wr, basis_r
-    else:  # back to (43): q = q+ − q−, with the one of the pair that is non-zero basic
-        b = lcp.blocks
-        w = np.zeros(lcp.n)
-        w[sc.keep] = wr
-        q = wr[b.slice(3)]
-        w[b.slice(3)], w[b.slice(4)] = np.maximum(q, 0.0), np.maximum(-q, 0.0)
-        basis = np.zeros(lcp.n, dtype=bool)
-        basis[sc.keep] = basis_r
-        basis[b.slice(3)], basis[b.slice(4)] = q >= 0, q < 0
+        return wr, basis_r
+    # back to (43): q = q+ − q−, with the one of the pair that is non-zero basic
+    b = lcp.blocks
+    w = np.zeros(lcp.n)
+    w[sc.keep] = wr
+    q = wr[b.slice(3)]
+    w[b.slice(3)], w[b.slice(4)] = np.maximum(q, 0.0), np.maximum(-q, 0.0)
+    basis = np.zeros(lcp.n, dtype=bool)
+    basis[sc.keep] = basis_r
+    basis[b.slice(3)], basis[b.slice(4)] = q >= 0, q < 0
+    return w, basis
+
+
+def _result(lcp, sc, B, status, it, msg, extras, t0):
+    solved = status is Status.SOLVED
+    w, basis = _point(lcp, sc, B, solved)
+    if not solved:
+        extras["artificial"] = B.artificial_value()
     p = B.p
     fac = None
-    if status is Status.SOLVED:
+    if solved:
         fac = LemkeFactor(lcp.M, B.xs[:p].copy(), B.rs[:p].copy(), B.Kinv.copy(), sc, basis)
     return BackendResult(
         w=w, status=status, z=None, iterations=it, solve_time=time.perf_counter() - t0,
-        basis=basis if status is Status.SOLVED else None, extras=extras, message=msg,
+        basis=basis if solved else None, extras=extras, message=msg,
         factor=fac,
     )
