@@ -257,7 +257,7 @@ def run_study(study: Study, out, *, executor: str = "serial", workers: int | Non
 
 
 def _rewrite(path: Path, rows: list[dict]) -> None:
-    tmp = path.with_suffix(".tmp")
+    tmp = path.with_name(path.name + ".tmp")
     with tmp.open("w") as fh:
         for r in rows:
             fh.write(json.dumps(r) + "\n")
