@@ -120,12 +120,13 @@ def rate_solutions(lcp, w, z, g, *, tol: float = 1e-9, max_combinations: int = 2
     if F is not None:
         y, T = F.direction(g), F.toggled(J)
     zero = (w <= atol) & (z <= atol)
+    A = None  # the capacitance matrices, when the combinations are updates of the base
     if y is None:  # the base itself is singular: one LU per combination
         D = [_fresh_rates(lcp, base, J, b, g) for b in bits]
         ok = np.array([d is not None for d in D])
         D = np.column_stack([d if d is not None else np.zeros(lcp.n) for d in D])
     else:
-        D, ok = _combo_rates(y, T, J, bits != base[J])
+        D, ok, A = _combo_rates(y, T, J, bits != base[J])
     # the sign condition, for every combination at once: signed values that are zero now
     # must not decrease (rows outside J3 are signed as in the base; within J3, a node's
     # tangential pairs are signed where it is closed, i.e. where its P is basic)
@@ -137,10 +138,10 @@ def rate_solutions(lcp, w, z, g, *, tol: float = 1e-9, max_combinations: int = 2
     bad = neg[fixed].any(axis=0) | (neg[J3].T & signed_J & zero[J3]).any(axis=1)
     found: list[RateSolution] = []
     for c in np.flatnonzero(ok & ~bad):
+        if A is not None and not _well_posed(A[c]):
+            continue
         basis = base.copy()
         basis[J3] = bits3[c]
-        if y is not None and not _well_posed(T, J, bits[c] != base[J]):
-            continue
         rates = physical_rates(lcp, basis, D[:, c])
         scale = max(np.abs(rates).max(), 1e-300)
         if not any(np.abs(s.rates - rates).max() <= 1e3 * tol * scale for s in found):
@@ -157,21 +158,16 @@ def _fresh_rates(lcp, base, J, bits, g):
         return None
 
 
-def _capacitance(T, J, m):
-    """The Woodbury capacitance matrices ``I + T[J_s, s]`` of the exchanged subsets ``s``
-    (rows of ``m``, 0/1 over ``J``), padded to ``|J|`` by identity rows."""
-    A = m[..., :, None] * T[J][None] * m[..., None, :]
-    A += np.eye(J.size)
-    return A
-
-
 def _combo_rates(y, T, J, toggled):
     """``C⁻¹ g`` on every combination at once (columns of ``D``), from ``y = C_base⁻¹ g``
     and ``T`` (:meth:`BasisFactor.toggled`), ``toggled[c]`` the pairs of ``J`` combination
     ``c`` exchanges: the Woodbury formula, all capacitance systems in one batch. ``ok[c]``
-    False where the batch solve found the basis exactly singular."""
+    False where the batch solve found the basis exactly singular; ``A[c]`` the capacitance
+    matrix ``I + T[J_s, s]`` of the exchanged subset ``s``, padded to ``|J|`` by identity
+    rows."""
     m = toggled.astype(float)
-    A = _capacitance(T, J, m)
+    A = m[:, :, None] * T[J][None] * m[:, None, :]
+    A += np.eye(J.size)
     rhs = (m * y[J])[..., None]
     ok = np.ones(len(m), dtype=bool)
     try:
@@ -183,13 +179,12 @@ def _combo_rates(y, T, J, toggled):
                 t[c] = np.linalg.solve(A[c], rhs[c])[:, 0]
             except np.linalg.LinAlgError:
                 ok[c] = False
-    return y[:, None] - T @ t.T, ok
+    return y[:, None] - T @ t.T, ok, A
 
 
-def _well_posed(T, J, toggled) -> bool:
-    """A combination's basis is not so ill-conditioned (capacitance ``rcond < 1e-12``, in
-    the 1-norm, LAPACK's estimate) that its rates mean nothing."""
-    A = _capacitance(T, J, toggled.astype(float))
+def _well_posed(A) -> bool:
+    """A combination's basis is not so ill-conditioned (its capacitance matrix ``A`` has
+    ``rcond < 1e-12``, in the 1-norm, LAPACK's estimate) that its rates mean nothing."""
     lu, _, info = dgetrf(A)
     return info == 0 and dgecon(lu, np.abs(A).sum(axis=0).max(), norm="1")[0] >= 1e-12
 

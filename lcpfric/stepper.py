@@ -87,14 +87,16 @@ class _Run:
             return BasisFactor(lcp, basis)
         return self.factor.with_basis(basis)
 
-    def lcp(self, state, load):
+    def _within_budget(self, load):
         if len(self.steps) > self.max_steps:
             raise _Failed(Failure(len(self.steps), load, f"more than {self.max_steps} steps"))
+
+    def lcp(self, state, load):
+        self._within_budget(load)
         return self.problem.lcp(state, load)
 
     def solve(self, lcp, load):
-        if len(self.steps) > self.max_steps:
-            raise _Failed(Failure(len(self.steps), load, f"more than {self.max_steps} steps"))
+        self._within_budget(load)
         sol = solve(lcp, self.backend, tol=self.tol, warm_start=self.prev_sol, **self.native)
         self.iters += int(_total(sol.iterations))
         self.time += _total(sol.solve_time)
