@@ -22,7 +22,8 @@ class Status(enum.Enum):
 
     SOLVED = "solved"
     RAY_TERMINATION = "ray termination"
-    ITERATION_LIMIT = "iteration limit"
+    ITERATION_LIMIT = "iteration limit"  # the work limit (pivots, iterations) was reached
+    TIME_LIMIT = "time limit"  # the time limit was reached (the best point found is returned)
     NOT_CONVERGED = "not converged"
     NUMERICAL_ERROR = "numerical error"
     INFEASIBLE = "infeasible"

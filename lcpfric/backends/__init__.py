@@ -2,7 +2,8 @@
 
 A backend is a module with one function::
 
-    solve(lcp: LCP, *, tol: float, max_iter: int | None, warm_start, **native) -> BackendResult
+    solve(lcp: LCP, *, tol: float, max_iter: int | None, warm_start,
+          time_limit: float, **native) -> BackendResult
 
 (numbered contract)
 
@@ -10,8 +11,11 @@ A backend is a module with one function::
    point it computed and its own claim (``Status``); :func:`solve` certifies it.
 2. ``warm_start`` is ``None``, a previous :class:`~lcpfric.Solution` or whatever the backend
    documents (for Lemke, a boolean basis); a backend that cannot use it ignores it.
-3. Native options (``**native``) pass through untouched.
+3. Native options (``**native``) pass through untouched; an option the backend or its
+   solver does not know raises :class:`~lcpfric.InputError` naming it.
 4. It raises nothing for a failed solve (that is a ``Status``); exceptions are bugs.
+5. It stops within about ``time_limit`` seconds (``math.inf``: no limit), returning
+   ``Status.TIME_LIMIT`` with the best point it has; ``max_iter`` bounds its work.
 
 Names of the form ``"qpsolvers:<solver>"`` reach any solver qpsolvers reports as installed.
 A callable passed as ``backend`` is used as the backend function itself (the escape hatch).
@@ -21,6 +25,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import inspect
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -29,7 +34,7 @@ from ..errors import BackendNotFound, InputError
 from ..lcp import LCP
 from ..solution import BackendResult, Solution, certify
 
-__all__ = ["available_backends", "solve", "backend_info", "BACKENDS"]
+__all__ = ["available_backends", "solve", "backend_info", "BACKENDS", "default_time_limit"]
 
 
 @dataclass(frozen=True)
@@ -111,6 +116,52 @@ def _resolve(name: str) -> tuple[Callable[..., BackendResult], dict]:
     return importlib.import_module(entry.module).solve, {}
 
 
+def default_time_limit(n: int) -> float:
+    """The time limit of a solve of size ``n`` when none is given: 10 s plus 2 µs per entry
+    of ``M`` (12 s at n = 1000, 83 s at n = 6000). A solve that needs more is not an
+    interactive call; one that makes no progress stops in seconds instead of running on."""
+    return 10.0 + 2e-6 * float(n) ** 2
+
+
+def _check_time_limit(time_limit, n: int) -> float:
+    if time_limit is None:
+        return default_time_limit(n)
+    try:
+        t = float(time_limit)
+    except (TypeError, ValueError):
+        raise InputError(f"time_limit: expected seconds (a number > 0), got {time_limit!r}") \
+            from None
+    if not t > 0:  # also rejects NaN
+        raise InputError(f"time_limit: must be > 0 seconds (math.inf: no limit), got {t!r}")
+    return t
+
+
+def _accepts(fn, name: str) -> bool:
+    """Whether ``fn`` names the keyword ``name`` in its signature."""
+    try:
+        return name in inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return False
+
+
+def _check_native(fn, label: str, native: dict) -> None:
+    """Options a backend function names explicitly are checked here (a typo gets an
+    InputError naming it and the valid ones); a backend that forwards ``**native`` to its
+    solver checks them itself (contract item 3)."""
+    try:
+        params = inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return
+    if any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        return
+    unknown = sorted(set(native) - set(params))
+    if unknown:
+        valid = sorted(p for p, v in params.items() if v.kind is v.KEYWORD_ONLY
+                       and p not in ("tol", "max_iter", "warm_start", "time_limit"))
+        raise InputError(f"backend {label!r}: unknown option(s) {unknown}; its options are "
+                         f"{valid}")
+
+
 def solve(
     lcp,
     backend: str | Callable[..., BackendResult] = "lemke",
@@ -118,6 +169,7 @@ def solve(
     tol: float = 1e-10,
     max_iter: int | None = None,
     warm_start=None,
+    time_limit: float | None = None,
     **native,
 ) -> Solution:
     """Solve ``lcp`` with ``backend`` and certify the result.
@@ -131,6 +183,9 @@ def solve(
     tol : float
         The certificate's tolerance (``Solution.found`` iff the residuals pass it); each
         backend also translates it into its own stopping settings.
+    time_limit : float, optional
+        Seconds; the backend stops about then with ``Status.TIME_LIMIT`` and the best point
+        it has. Default :func:`default_time_limit` of the size; ``math.inf`` for none.
     max_iter, warm_start, **native
         See each backend's docstring.
 
@@ -148,11 +203,15 @@ def solve(
         raise InputError(f"tol: must be > 0, got {tol!r}")
     if max_iter is not None and max_iter < 1:
         raise InputError(f"max_iter: must be ≥ 1, got {max_iter!r}")
+    limit = _check_time_limit(time_limit, lcp.n)
     if callable(backend):
         fn, fixed, label = backend, {}, getattr(backend, "__name__", "custom")
     else:
         fn, fixed = _resolve(backend)
         label = backend
+    _check_native(fn, label, native)
+    if _accepts(fn, "time_limit"):  # a user's backend function may not know the limit
+        fixed = dict(fixed, time_limit=limit)
     t0 = time.perf_counter()
     result = fn(lcp, tol=tol, max_iter=max_iter, warm_start=warm_start, **fixed, **native)
     wall = time.perf_counter() - t0
