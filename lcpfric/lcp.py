@@ -110,6 +110,12 @@ class Residuals:
     equation: float
     equation_scale: float = 1.0
 
+    @property
+    def relative(self) -> float:
+        """The certificate's measure: ``passes(tol)`` iff ``relative ≤ tol``."""
+        eq = self.equation / self.equation_scale if self.equation_scale > 0 else self.equation
+        return max(self.natural, eq)
+
     def passes(self, tol: float) -> bool:
         """The certificate: natural residual and scaled equation residual both ≤ ``tol``."""
         return bool(
