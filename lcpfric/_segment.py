@@ -82,6 +82,16 @@ def _rate_breakdown(lcp0, sols, w0, z0, atol):
     return None
 
 
+def _jump_step(lcp0, w0, z0, g, tol, h, h_max):
+    """The step that carries a jump: the first of ``h, 2h, 4h, …`` (at most ``h_max``) at
+    which the state no longer passes the certificate (``z₀ + h g`` on the old point), so
+    that the backend's solution there is measurably another state and the jump is one
+    event, not a run of steps on which the old state still passes within the tolerance."""
+    while h < h_max and lcp0.with_rhs(lcp0.r + h * g).passes(w0, z0 + h * g, tol):
+        h = min(2.0 * h, h_max)
+    return h
+
+
 def _with_node(basis, k, i, status):
     b = basis.copy()
     b[i], b[k + i], b[2 * k + i] = _NODE_BASIS[status]
@@ -184,16 +194,19 @@ def sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
         if breakdown is not None and on_breakdown == "stop":
             return state, breakdown
         if breakdown is not None and breakdown.kind is EventKind.JUMP:
-            h = min(h_rem, max(min_inc * length, 1e-6 * length))
-            lam1 = lam + sgn * h
+            h = _jump_step(lcp0, w0, z0, g, tol, min(h_rem, max(min_inc * length,
+                                                                 1e-6 * length)), h_rem)
+            lam1 = b if h >= h_rem else lam + sgn * h
             lcp1 = run.lcp(state, lam1)
             sol = run.solve(lcp1, lam1)
+            start = (state.P, state.S_T)
             state = problem.advance(state, sol, lam1)
             end = abs(b - lam1) <= 1e-14 * max(1.0, abs(b))
             run.record(seg, lam1, sgn * h, Event(
                 EventKind.SEGMENT_END if end else EventKind.INCREMENT),
                 sol.basis if sol.basis is not None else np.zeros(lcp1.n, bool),
-                node_status(lcp1, sol.w, sol.z), state, breakdown, rate=rate)
+                node_status(lcp1, sol.w, sol.z, start=start, load_step=sgn * h,
+                            cert_tol=tol), state, breakdown, rate=rate)
             lam, guesses = lam1, []
             continue
         found = None
@@ -211,9 +224,11 @@ def sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
             breakdown = bd or breakdown
         if start is None:  # a jump found by the shrinking trial: take the trial's solution
             lam1 = lam + sgn * h_try
+            start = (state.P, state.S_T)
             state = problem.advance(state, sol, lam1)
             run.record(seg, lam1, sgn * h_try, Event(EventKind.INCREMENT), basis,
-                       node_status(lcp_t, sol.w, sol.z), state, breakdown, source, rate)
+                       node_status(lcp_t, sol.w, sol.z, start=start, load_step=sgn * h_try,
+                                   cert_tol=tol), state, breakdown, source, rate)
             lam, guesses = lam1, []
             continue
         x0, dx, mask, h_ev, idx = start

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-__all__ = ["LcpfricError", "InputError", "ModelError", "BackendNotFound", "SolveFailed"]
+__all__ = ["LcpfricError", "InputError", "ModelError", "BackendNotFound", "SolveFailed",
+           "MissingDependency"]
 
 
 class LcpfricError(Exception):
@@ -40,3 +41,8 @@ class SolveFailed(LcpfricError):
         super().__init__(message)
         self.solution = solution
         self.path = path
+
+
+class MissingDependency(LcpfricError, ImportError):
+    """An optional package a feature needs is not installed; the message names the pip
+    extra that brings it (one line, as the command line prints it)."""

@@ -2,7 +2,7 @@
 
 :class:`LCP` holds ``M`` and ``r`` (validated, read-only), optionally the block layout of
 eq. (43) (which slice of ``w`` is ``P``, ``T+``, ``D_T−``, ``q+``, ``q−``), and computes the
-residuals by which every solve is certified.
+residuals by which every solve is certified (:mod:`lcpfric.certificate`).
 """
 
 from __future__ import annotations
@@ -11,13 +11,35 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import certificate
+from .certificate import Residuals, Scales
 from .errors import InputError
+from .scaling import Equilibration, equilibrate, rhs_level
 
 __all__ = ["LCP", "Blocks", "Residuals", "as_matrix", "as_vector"]
 
 
+def _real(name: str, value):
+    """``value`` itself, or its real part when it is complex with zero imaginary part; a
+    complex value with an imaginary part is refused (numpy would drop it with a warning)."""
+    if hasattr(value, "toarray"):
+        value = value.toarray()
+    try:
+        complex_ = np.iscomplexobj(value)
+    except (TypeError, ValueError):
+        return value
+    if not complex_:
+        return value
+    a = np.asarray(value)
+    if np.any(a.imag != 0):
+        bad = np.argwhere(a.imag != 0)[0].tolist()
+        raise InputError(f"{name}: complex entries (first at {bad}); an LCP is real")
+    return a.real
+
+
 def as_vector(name: str, value, n: int | None = None) -> np.ndarray:
     """``value`` as a finite, read-only float vector of length ``n`` (when given)."""
+    value = _real(name, value)
     try:
         a = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -37,8 +59,7 @@ def as_vector(name: str, value, n: int | None = None) -> np.ndarray:
 
 def as_matrix(name: str, value, shape: tuple[int, int] | None = None) -> np.ndarray:
     """``value`` (dense or scipy.sparse) as a finite, read-only dense float matrix."""
-    if hasattr(value, "toarray"):
-        value = value.toarray()
+    value = _real(name, value)
     try:
         a = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -88,50 +109,6 @@ class Blocks:
         raise IndexError(i)
 
 
-@dataclass(frozen=True)
-class Residuals:
-    """What a candidate ``(w, z)`` achieves.
-
-    natural
-        ``‖w − max(0, w − z)‖₂ / max(1, ‖r‖₂)``, the natural-map residual (Siconos' measure,
-        so numbers compare with theirs); it also measures negativity of ``w`` and ``z``.
-    complementarity
-        ``max |min(w, z)|``.
-    w_min, z_min
-        ``min(w)`` and ``min(z)`` (negative values are violations).
-    equation
-        ``‖z − (M w + r)‖∞``, absolute; :meth:`passes` scales it by ``max(1, ‖r‖∞, ‖M w‖∞)``.
-    """
-
-    natural: float
-    complementarity: float
-    w_min: float
-    z_min: float
-    equation: float
-    equation_scale: float = 1.0
-
-    @property
-    def relative(self) -> float:
-        """The certificate's measure: ``passes(tol)`` iff ``relative ≤ tol``."""
-        eq = self.equation / self.equation_scale if self.equation_scale > 0 else self.equation
-        return max(self.natural, eq)
-
-    def passes(self, tol: float) -> bool:
-        """The certificate: natural residual and scaled equation residual both ≤ ``tol``."""
-        return bool(
-            self.natural <= tol and self.equation <= tol * self.equation_scale
-        )
-
-    def as_dict(self) -> dict[str, float]:
-        return {
-            "natural": self.natural,
-            "complementarity": self.complementarity,
-            "w_min": self.w_min,
-            "z_min": self.z_min,
-            "equation": self.equation,
-        }
-
-
 @dataclass(frozen=True, eq=False)
 class LCP:
     """``z = M w + r``, ``w ≥ 0``, ``z ≥ 0``, ``wᵀz = 0``.
@@ -169,6 +146,7 @@ class LCP:
             )
         object.__setattr__(self, "M", M)
         object.__setattr__(self, "r", r)
+        object.__setattr__(self, "_shared", {})  # what depends on M only (with_rhs shares it)
 
     @property
     def n(self) -> int:
@@ -180,30 +158,56 @@ class LCP:
         new = object.__new__(LCP)
         for name, value in (("M", self.M), ("r", as_vector("r", r, self.n)),
                             ("blocks", self.blocks), ("problem", self.problem),
-                            ("name", self.name)):
+                            ("name", self.name), ("_shared", self._shared)):
             object.__setattr__(new, name, value)
         return new
 
-    def residuals(self, w, z=None) -> Residuals:
-        """Residuals of ``w`` (and ``z``; by default ``z = M w + r``)."""
+    @property
+    def equilibration(self) -> Equilibration:
+        """The covariant row and column scales of ``M`` (:mod:`lcpfric.scaling`), computed
+        once per ``M`` (every LCP of :meth:`with_rhs` shares them)."""
+        eq = self._shared.get("equilibration")
+        if eq is None:
+            eq = self._shared["equilibration"] = equilibrate(self.M)
+        return eq
+
+    @property
+    def scales(self) -> Scales:
+        """This problem's scales of ``z`` and ``w`` (:mod:`lcpfric.certificate`)."""
+        sc = self.__dict__.get("_scales")
+        if sc is None:
+            eq = self.equilibration
+            lvl = rhs_level(eq, self.r)
+            sc = Scales(lvl[eq.row_comp] * eq.dz, lvl[eq.col_comp] * eq.dw)
+            object.__setattr__(self, "_scales", sc)
+        return sc
+
+    def _wz(self, w, z):
         w = np.asarray(w, dtype=float)
-        Mw = self.M @ w
-        zf = Mw + self.r
-        z = zf if z is None else np.asarray(z, dtype=float)
-        if w.shape != self.r.shape or z.shape != self.r.shape:
-            raise InputError(f"w, z: expected length {self.n}, got {w.shape}, {z.shape}")
-        if not (np.all(np.isfinite(w)) and np.all(np.isfinite(z))):
-            inf = float("inf")
-            return Residuals(inf, inf, -inf, -inf, inf)
-        m = np.minimum(w, z)  # = w − max(0, w − z)
-        return Residuals(
-            natural=float(np.linalg.norm(m) / max(1.0, np.linalg.norm(self.r))),
-            complementarity=float(np.max(np.abs(m))),
-            w_min=float(np.min(w)),
-            z_min=float(np.min(z)),
-            equation=float(np.max(np.abs(z - zf))),
-            equation_scale=float(max(1.0, np.max(np.abs(self.r)), np.max(np.abs(Mw)))),
-        )
+        if z is not None:
+            z = np.asarray(z, dtype=float)
+        if w.shape != self.r.shape or (z is not None and z.shape != self.r.shape):
+            raise InputError(f"w, z: expected length {self.n}, got {w.shape}, "
+                             f"{None if z is None else z.shape}")
+        return w, z
+
+    def _contact(self):
+        check = getattr(self.problem, "contact_residuals", None)
+        if check is None or self.blocks is None:
+            return None
+        return lambda w, z: check(w, z, self.r)
+
+    def residuals(self, w, z=None) -> Residuals:
+        """Residuals of ``w`` (and ``z``; by default ``z = M w + r``), as defined in
+        :mod:`lcpfric.certificate`."""
+        w, z = self._wz(w, z)
+        return certificate.residuals(self.M, self.r, self.scales, w, z, self._contact())
+
+    def passes(self, w, z=None, tol: float = 1e-10) -> bool:
+        """``residuals(w, z).passes(tol)``, decided with one product with ``M`` where the
+        answer is clear (:func:`lcpfric.certificate.passes`)."""
+        w, z = self._wz(w, z)
+        return certificate.passes(self.M, self.r, self.scales, w, z, tol, self._contact())
 
     def basis_matrix(self, basis) -> np.ndarray:
         """The basis matrix ``C`` of a complementary basis (``basis[i]``: ``w_i`` is basic).

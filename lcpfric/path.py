@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._optional import require
 from .sensitivity import NodeStatus
 
 __all__ = ["EventKind", "Change", "Event", "Step", "Failure", "Path"]
@@ -112,12 +113,15 @@ class Step:
 
 @dataclass(frozen=True)
 class Failure:
-    """A solve that failed: the step it would have been, the load tried, the solution."""
+    """Why a path ended early: the step it would have been, the load tried, a message, the
+    failed solution (if a solve failed) and its status (``Status.TIME_LIMIT`` or
+    ``ITERATION_LIMIT`` for the path's own limits)."""
 
     step: int
     load: float
     message: str
     solution: object | None = field(default=None, repr=False)
+    status: object | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -151,14 +155,14 @@ class Path:
 
     def status(self):
         """A DataFrame: one row per step, one column per node, the status during the step."""
-        import pandas as pd
+        pd = require("pandas", "studies", "Path.status()")
 
         return pd.DataFrame([[str(x) for x in s.status] for s in self.steps],
                             index=pd.Index([s.index for s in self.steps], name="step"))
 
     def to_frame(self):
         """The tidy table: one row per step and node."""
-        import pandas as pd
+        pd = require("pandas", "studies", "Path.to_frame()")
 
         rows = []
         for s in self.steps:

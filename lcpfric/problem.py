@@ -37,7 +37,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.linalg as sla
 
+from .certificate import ContactResiduals
 from .errors import InputError, ModelError
 from .lcp import LCP, Blocks, as_matrix, as_vector
 
@@ -71,6 +73,34 @@ class ContactState:
     gap: np.ndarray
     slip: np.ndarray
     q: np.ndarray
+
+
+_PSD_CHECK_UP_TO = 1600  # 2k: above this only the 2 × 2 principal minors are checked
+
+
+def _check_flexibility(B: np.ndarray) -> None:
+    """The flexibility must be positive semidefinite (a condensed elastic compliance is):
+    a negative diagonal or a 2 × 2 principal minor below zero always refuses it; up to
+    2k = 1600 the smallest eigenvalue of its symmetric part is checked as well (0.1 s)."""
+    d = np.diag(B)
+    scale = float(np.abs(B).max())
+    if scale == 0:
+        return
+    if np.any(d < -1e-12 * scale):
+        i = int(np.argmin(d))
+        raise InputError(f"B: the flexibility must be positive semidefinite, but its diagonal "
+                         f"entry {i} is {d[i]:g}")
+    Bs = 0.5 * (B + B.T)
+    minor = np.outer(d, d) - Bs**2
+    i, j = np.unravel_index(int(np.argmin(minor)), minor.shape)
+    if minor[i, j] < -1e-10 * scale**2:
+        raise InputError(f"B: the flexibility must be positive semidefinite, but its 2 × 2 "
+                         f"principal minor at ({i}, {j}) is {minor[i, j]:g} < 0")
+    if B.shape[0] <= _PSD_CHECK_UP_TO:
+        lam = float(sla.eigvalsh(Bs, subset_by_index=[0, 0], check_finite=False)[0])
+        if lam < -1e-10 * scale * B.shape[0]:
+            raise InputError(f"B: the flexibility must be positive semidefinite, but its "
+                             f"symmetric part has the eigenvalue {lam:g}")
 
 
 def _opt_vector(name, value, n):
@@ -129,6 +159,7 @@ class ContactProblem:
         set_("B_nn", B_nn)
         for nm in ("B_nt", "B_tn", "B_tt"):
             set_(nm, as_matrix(nm, getattr(self, nm), (k, k)))
+        _check_flexibility(self.B)
         mu = as_vector("mu", self.mu, k)
         if np.any(mu < 0):
             raise InputError(f"mu: friction must be ≥ 0, got {mu.min():g} at node {mu.argmin()}")
@@ -247,12 +278,62 @@ class ContactProblem:
         """Per-node ``P, S_T, D_n, D_T, q`` of a :class:`~lcpfric.Solution` (or a pair
         ``(w, z)``)."""
         w, z = (solution.w, solution.z) if hasattr(solution, "w") else solution
+        w, z = np.asarray(w, dtype=float), np.asarray(z, dtype=float)
         b = self.blocks
+        if w.shape != (b.n,) or z.shape != (b.n,):
+            raise InputError(f"solution: w and z of length {b.n} expected for this problem "
+                             f"(k = {b.k}, m = {b.m}), got {w.shape} and {z.shape}")
         P, Tp, DTm = (w[b.slice(i)] for i in range(3))
         Dn, DTp, Tm = (z[b.slice(i)] for i in range(3))
         q = w[b.slice(3)] - w[b.slice(4)]
         return Forces(P=P, S_T=Tp - self.mu * P, D_n=Dn, D_T=DTp - DTm, q=q,
                       T_plus=Tp, T_minus=Tm, D_T_plus=DTp, D_T_minus=DTm)
+
+    def contact_residuals(self, w, z, r) -> ContactResiduals:
+        """The contact conditions of ``(w, z)`` (an increment LCP with right-hand side
+        ``r``), node by node in physical terms (:mod:`lcpfric.certificate`).
+
+        Scales: the force scale ``F̄`` is the largest of the forces ``|P|, |S_T|`` and of
+        the data's own (the displacements ``r`` of the gaps and load terms over the largest
+        diagonal flexibility; with rigid bodies also ``|HF|`` over the largest ``|A|``); the
+        displacement scale of node i is its diagonal flexibility times ``F̄``, and the scale of
+        rigid row j the larger of its own terms and ``F̄ max_i |A_ij|``. All change with the
+        units of force and length as the quantities they judge."""
+        f = self.forces((w, z))
+        k, m, mu = self.k, self.m, self.mu
+        flex = np.maximum(np.abs(np.diag(self.B_nn)), np.abs(np.diag(self.B_tt)))
+        top = float(flex.max())
+        flex = np.where(flex > 0, flex, top)
+        data = float(np.abs(r[:2 * k]).max()) / top if top > 0 else 0.0
+        HF = r[3 * k:3 * k + m]
+        if m:
+            amax = float(max(np.abs(self.A_n).max(), np.abs(self.A_t).max()))
+            data = max(data, float(np.abs(HF).max()) / amax)
+        force = max(float(np.abs(f.P).max()), float(np.abs(f.S_T).max()), data)
+        disp = flex * force
+
+        def rel(a, scale):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                out = np.maximum(a, 0.0) / scale
+            out[~(a > 0)] = 0.0
+            return out
+
+        P, S, Dn, DT = f.P, f.S_T, f.D_n, f.D_T
+        normal = np.minimum(rel(P, force), rel(Dn, disp))
+        slip = np.maximum(np.minimum(rel(DT, disp), rel(S + mu * P, force)),
+                          np.minimum(rel(-DT, disp), rel(mu * P - S, force)))
+        if m:  # each rigid row against its own terms, and at least the force scale's size
+            eq = self.A_n.T @ P + self.A_t.T @ S + HF
+            size = np.abs(self.A_n).T @ np.abs(P) + np.abs(self.A_t).T @ np.abs(S) + np.abs(HF)
+            size = np.maximum(size, force * np.maximum(np.abs(self.A_n), np.abs(self.A_t))
+                              .max(axis=0))
+            equilibrium = rel(np.abs(eq), size)
+        else:
+            equilibrium = np.zeros(0)
+        return ContactResiduals(
+            force=force, displacement=disp, P_negative=rel(-P, force),
+            cone=rel(np.abs(S) - mu * P, force), gap_negative=rel(-Dn, disp), normal=normal,
+            slip=slip, equilibrium=equilibrium)
 
     def initial_state(self) -> ContactState:
         """The unloaded state: zero forces, gaps ``beta``, no slip, load 0 (no preload)."""

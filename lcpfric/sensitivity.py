@@ -21,10 +21,15 @@ slip−        closed and ``D_T < −tol·d`` (then ``T− = 0``: ``S_T = +μP``
 stick        closed otherwise (``|S_T| ≤ μP``)
 ============ ==========================================================================
 
-with ``d`` the largest of ``|D_n|, |D_T|``, the displacement entries of ``r`` and ``f``
-times the largest diagonal flexibility (so that round-off in an all-zero increment is not
-read as slip). During a sensitivity step (:func:`step_status`) the same rule applies to
-the rates ``dx/dλ`` for the slip direction and to the midpoint values for open/closed.
+with ``d`` the displacement scale *of the increment*: the largest of ``|D_T|``, what the
+load increment moves (``|Δλ g|``) and what the change of contact forces moves (the largest
+diagonal flexibility times ``|ΔP|, |ΔS_T|``); from the unloaded body, the displacement
+entries of ``r``. (Not the totals: with 400 increments a slip of 1e-9 per increment is
+real although the gaps and ``B F`` are 1e1.) Given the certificate's tolerance, a slip must
+also exceed what the certificate can tell from zero in the node's ``D_T+`` row
+(``cert_tol`` times that row's scale, :mod:`lcpfric.certificate`). During a sensitivity step
+(:func:`step_status`) the same rule applies to the rates ``dx/dλ`` for the slip direction
+and to the midpoint values for open/closed.
 """
 
 from __future__ import annotations
@@ -72,14 +77,22 @@ def _blocks(lcp):
     return lcp.blocks.k, lcp.blocks.m
 
 
-def _scales(lcp, w, z):
+def _scales(lcp, w, z, start=None, load_step: float = 0.0):
+    """``(f, d)``: the force scale of the totals and the displacement scale of the
+    increment (module docstring); ``start`` holds ``(P, S_T)`` at the increment's start."""
     k, _ = _blocks(lcp)
     P, Tp = w[:k], w[k:2 * k]
     mu = lcp.problem.mu if lcp.problem is not None else np.zeros(k)
-    f = max(np.abs(P).max(), np.abs(Tp - mu * P).max(), 1e-300)
+    S = Tp - mu * P
+    f = max(np.abs(P).max(), np.abs(S).max(), 1e-300)
     DT = z[k:2 * k] - w[2 * k:3 * k]
-    d = max(np.abs(z[:k]).max(), np.abs(DT).max(), np.abs(lcp.r[:2 * k]).max(),
-            f * _flex(lcp), 1e-300)
+    if start is None:
+        moved = np.abs(lcp.r[:2 * k]).max()
+    else:
+        g = lcp.problem.load_direction()[:2 * k] if lcp.problem is not None else 0.0
+        dF = max(np.abs(P - start[0]).max(), np.abs(S - start[1]).max())
+        moved = max(abs(load_step) * np.abs(g).max(initial=0.0), dF * _flex(lcp))
+    d = max(np.abs(DT).max(), moved, 1e-300)
     return f, d
 
 
@@ -104,14 +117,24 @@ def _classify(P, DT, p_tol: float, d_tol: float) -> tuple[NodeStatus, ...]:
     return tuple(_BY_CODE[c] for c in code.tolist())
 
 
-def node_status(lcp, w, z, *, tol: float = 1e-8) -> tuple[NodeStatus, ...]:
+def node_status(lcp, w, z, *, tol: float = 1e-8, start=None, load_step: float = 0.0,
+                cert_tol: float | None = None) -> tuple[NodeStatus, ...]:
     """Status of each node from the values ``(w, z)`` of an increment solution (see the
-    module docstring for the rule and its tolerances)."""
+    module docstring for the rule and its tolerances).
+
+    ``start``: ``(P, S_T)`` at the start of the increment and ``load_step`` its Δλ (None:
+    the increment from the unloaded body); ``cert_tol``: the certificate's tolerance the
+    solution was accepted at."""
     k, _ = _blocks(lcp)
     w, z = np.asarray(w, float), np.asarray(z, float)
-    f, d = _scales(lcp, w, z)
+    f, d = _scales(lcp, w, z, start, load_step)
     DT = z[k:2 * k] - w[2 * k:3 * k]
-    return _classify(w[:k], DT, tol * f, tol * d)
+    d_tol = np.full(k, tol * d)
+    if cert_tol is not None:  # what the certificate cannot tell from zero in the D_T+ rows
+        rows = slice(k, 2 * k)
+        terms = np.abs(lcp.M[rows]) @ np.abs(w) + np.abs(lcp.r[rows])
+        d_tol = np.maximum(d_tol, cert_tol * np.maximum(lcp.scales.z_floor[rows], terms))
+    return _classify(w[:k], DT, tol * f, d_tol)
 
 
 def step_status(lcp, basis, x0, dx, h, *, tol: float = 1e-8) -> tuple[NodeStatus, ...]:

@@ -46,6 +46,8 @@ basis changes wherever it will inside an increment (the paper's point).
 from __future__ import annotations
 
 import dataclasses
+import math
+import time
 
 import numpy as np
 
@@ -56,8 +58,10 @@ from .basis import BasisFactor
 from .errors import InputError, SolveFailed
 from .loads import LoadHistory
 from .path import Change, Event, EventKind, Failure, Path, Step
+from .problem import ContactProblem
 from .rate import active_set
 from .sensitivity import node_status
+from .solution import Status
 
 __all__ = ["follow"]
 
@@ -73,6 +77,7 @@ class _Run:
         self.problem, self.history, self.backend = problem, history, backend
         self.tol, self.native = tol, native
         self.max_steps = 10_000
+        self.deadline = math.inf
         self.g = problem.load_direction()
         self.steps: list[Step] = []
         self.prev_sol = None
@@ -89,7 +94,11 @@ class _Run:
 
     def _within_budget(self, load):
         if len(self.steps) > self.max_steps:
-            raise _Failed(Failure(len(self.steps), load, f"more than {self.max_steps} steps"))
+            raise _Failed(Failure(len(self.steps), load, f"more than {self.max_steps} steps",
+                                  status=Status.ITERATION_LIMIT))
+        if time.perf_counter() > self.deadline:
+            raise _Failed(Failure(len(self.steps), load, "the path's time limit was reached",
+                                  status=Status.TIME_LIMIT))
 
     def lcp(self, state, load):
         self._within_budget(load)
@@ -97,12 +106,16 @@ class _Run:
 
     def solve(self, lcp, load):
         self._within_budget(load)
-        sol = solve(lcp, self.backend, tol=self.tol, warm_start=self.prev_sol, **self.native)
+        left = self.deadline - time.perf_counter()
+        limit = None if left > 3600.0 else max(left, 1e-3)  # None: the solve's own default
+        sol = solve(lcp, self.backend, tol=self.tol, warm_start=self.prev_sol, time_limit=limit,
+                    **self.native)
         self.iters += int(_total(sol.iterations))
         self.time += _total(sol.solve_time)
         self.nsolves += 1
         if not sol.found:
-            raise _Failed(Failure(len(self.steps), load, f"{sol.status}: {sol.message}", sol))
+            raise _Failed(Failure(len(self.steps), load, f"{sol.status}: {sol.message}", sol,
+                                  status=sol.status))
         self.prev_sol = sol
         return sol
 
@@ -135,7 +148,8 @@ def _fixed_segment(run, state, seg, a, b, n):
         lcp1 = run.lcp(state, lam1)
         sol = run.solve(lcp1, lam1)
         basis = sol.basis if sol.basis is not None else active_set(lcp1, sol.w, sol.z, g).basis
-        status = node_status(lcp1, sol.w, sol.z)
+        status = node_status(lcp1, sol.w, sol.z, start=(state.P, state.S_T),
+                             load_step=lam1 - state.load, cert_tol=run.tol)
         state = problem.advance(state, sol, lam1)
         kind = EventKind.SEGMENT_END if j == n else EventKind.INCREMENT
         run.record(seg, lam1, (b - a) / n, Event(kind), basis, status, state)
@@ -163,7 +177,7 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
            on_failure: str = "raise", increments: int | None = None,
            on_breakdown: str = "continue", min_increment: float = 1e-9,
            blas_threads: int | None = 1, max_steps: int | None = None,
-           predict: bool | None = None,
+           predict: bool | None = None, time_limit: float | None = None,
            **native) -> Path:
     """Follow ``history`` on ``problem`` and return the :class:`~lcpfric.Path`.
 
@@ -202,6 +216,11 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
     min_increment : float
         Relative to the segment length: the smallest trial increment before a jump is
         reported (used when the rate problem is too large to enumerate).
+    time_limit : float, optional
+        Seconds for the whole path (default: none); past it the path ends as a failure
+        with ``Status.TIME_LIMIT`` (raised or recorded, as ``on_failure`` says). Each solve
+        also has its own limit (:func:`~lcpfric.backends.default_time_limit`, or less when
+        the path's time is nearly up).
     max_steps : int, optional
         A path longer than this is recorded as a failure (a backend whose solutions never
         yield a usable basis would otherwise crawl on in minimal increments). Default:
@@ -218,8 +237,17 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
     **native
         Passed to the backend.
     """
+    if not isinstance(problem, ContactProblem):
+        raise InputError(f"problem: follow needs a ContactProblem (its load pattern is what λ "
+                         f"scales), got {type(problem).__name__}")
     if not isinstance(history, LoadHistory):
         history = LoadHistory(history)
+    if not np.any(problem.load_direction()):
+        raise InputError("problem: no load pattern (dF_n, dF_t and dHF are all zero), so the "
+                         "load history has nothing to scale; give the problem a load pattern")
+    if time_limit is not None and not (isinstance(time_limit, int | float)
+                                       and time_limit > 0):
+        raise InputError(f"time_limit: must be seconds > 0, got {time_limit!r}")
     if strategy not in _STRATEGIES:
         raise InputError(f"strategy: expected one of {_STRATEGIES}, got {strategy!r}")
     if on_failure not in ("raise", "record"):
@@ -239,6 +267,7 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
         raise InputError(f"max_steps: must be an integer ≥ 1, got {max_steps!r}")
     name = backend if isinstance(backend, str) else getattr(backend, "__name__", "custom")
     run = _Run(problem, history, backend, tol, native)
+    run.deadline = math.inf if time_limit is None else time.perf_counter() + time_limit
     run.max_steps = int(max_steps) if max_steps is not None else max(
         10_000, 20 * problem.k * len(history.segments))
     run.predict = bool(backend == "lemke") if predict is None else bool(predict)
@@ -265,7 +294,7 @@ def _follow(run, strategy, first_increment, increments, min_increment, on_breakd
     state = problem.advance(None, sol, lam0)
     run.record(-1, lam0, lam0, Event(EventKind.PRELOAD),
                sol.basis if sol.basis is not None else np.zeros(lcp.n, bool),
-               node_status(lcp, sol.w, sol.z), state)
+               node_status(lcp, sol.w, sol.z, cert_tol=run.tol), state)
     for seg, (a, b) in enumerate(history.segments):
         if strategy == "fixed":
             state = _fixed_segment(run, state, seg, a, b, increments or 10)

@@ -37,6 +37,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ._optional import check, require
 from .errors import InputError
 
 __all__ = ["Study", "StudyResult", "run_study", "case_id", "load_study", "study_names"]
@@ -200,8 +201,6 @@ def run_study(study: Study, out, *, executor: str = "serial", workers: int | Non
     progress : callable, optional
         Called with one line per finished case (default: print to stderr).
     """
-    import pandas as pd
-
     if executor not in EXECUTORS:
         raise InputError(f"executor: expected one of {EXECUTORS}, got {executor!r}")
     if workers is not None and workers < 1:
@@ -213,6 +212,9 @@ def run_study(study: Study, out, *, executor: str = "serial", workers: int | Non
     if time_limit is not None and executor == "dask":
         raise InputError("time_limit: not with executor='dask' (its workers run cases in "
                          "threads, where no alarm signal reaches them)")
+    pd = require("pandas", "studies", "a study")
+    if executor == "dask":
+        check("distributed", "studies", "executor='dask'")
     say = progress or (lambda s: print(s, file=sys.stderr))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -60,15 +60,16 @@ def test_friction_lcp_found_iff_a_solution_exists(seed):
 
 
 def test_artificial_leaves_on_tie():
-    """z = M w + r with M = [[2, 2], [1, 0]], r = (−2, −1) has the solution w = (1, 0),
+    """z = M w + r with M = [[2, 1], [1, −1]], r = (−2, −1) has the solution w = (1, 0),
     z = (0, 0) (check: 2·1 − 2 = 0, 1·1 − 1 = 0). After two pivots the artificial ties with
     w₁ in the ratio test; letting w₁ leave instead runs on to a false ray (found by a search
-    over small integer LCPs)."""
-    lcp = LCP([[2.0, 2.0], [1.0, 0.0]], [-2.0, -1.0])
-    s = solve(lcp, crash_start=False)
-    assert s.found
+    over small integer LCPs, with the covering vector 1 in the equilibrated units the
+    backend pivots in)."""
+    lcp = LCP([[2.0, 1.0], [1.0, -1.0]], [-2.0, -1.0])
+    s = solve(lcp, crash_start=False, ray_restarts=0)
+    assert s.found and s.iterations == 2
     np.testing.assert_allclose(s.w, [1.0, 0.0], atol=1e-14)
-    wrong = solve(lcp, artificial_leaves_on_tie=False, crash_start=False)
+    wrong = solve(lcp, artificial_leaves_on_tie=False, crash_start=False, ray_restarts=0)
     assert not wrong.found and wrong.status is Status.RAY_TERMINATION
 
 
@@ -76,12 +77,15 @@ def test_artificial_leaves_on_tie():
 def test_murty_exponential_example(n):
     """Murty's example (1988, ch. 6; Siconos' lcp_exp_murty): M lower triangular, 1 on the
     diagonal and 2 below, r = −1. The unique solution is w = e₁ (z_i = 2·1 − 1 = 1 > 0 for
-    i > 1), and Lemke's method with d = 1 visits 2ⁿ bases on the way (our count includes
-    the first pivot, where the artificial enters): the classic exponential case."""
+    i > 1), and Lemke's method with d = 1 (in the units of the problem as given) visits 2ⁿ
+    bases on the way (our count includes the first pivot, where the artificial enters): the
+    classic exponential case. With the default covering vector, 1 in the equilibrated units,
+    the path is another one."""
     M = np.eye(n) + 2 * np.tril(np.ones((n, n)), -1)
-    s = solve(LCP(M, -np.ones(n)), crash_start=False)
+    s = solve(LCP(M, -np.ones(n)), crash_start=False, covering=np.ones(n))
     assert s.found
-    np.testing.assert_array_equal(s.w, np.eye(n)[0])
+    # the equilibration's scales are not powers of 2: one rounding of the scaled entries
+    np.testing.assert_allclose(s.w, np.eye(n)[0], rtol=0, atol=4e-16)
     assert s.iterations == 2**n
     # the crash start (block pivoting from {i : r_i < 0}) leaves Lemke a few pivots at most
     fast = solve(LCP(M, -np.ones(n)))
@@ -99,7 +103,8 @@ def test_trivial_and_ray():
 def test_iteration_limit_is_reported():
     n = 6
     M = np.eye(n) + 2 * np.tril(np.ones((n, n)), -1)
-    s = solve(LCP(M, -np.ones(n)), max_iter=3, crash_start=False)
+    # Murty's example with the covering vector 1 in its own units needs 2ⁿ pivots
+    s = solve(LCP(M, -np.ones(n)), max_iter=3, crash_start=False, covering=np.ones(n))
     assert not s.found and s.status is Status.ITERATION_LIMIT and s.iterations == 3
 
 

@@ -37,8 +37,9 @@ def test_siconos_lcp(name):
     if name in NO_SOLUTION:
         assert sols == [] and not s.found and s.status is Status.RAY_TERMINATION
     elif name in LEMKE_LIMIT:
-        # Lemke from w = 0 fails at once; the crash start (block pivoting) finds a solution
-        plain = solve(lcp, crash_start=False)
+        # Lemke from w = 0 fails at once (and with other covering vectors too: each
+        # restart's first pivot ends on a ray); the crash start (block pivoting) finds one
+        plain = solve(lcp, crash_start=False, ray_restarts=0)
         assert sols and not plain.found and plain.status is Status.RAY_TERMINATION
         assert plain.iterations == 1 and np.all(np.diag(lcp.M) == 0)
         assert s.found and any(np.allclose(s.w, x, atol=1e-9) for x in sols)

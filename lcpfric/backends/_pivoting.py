@@ -8,6 +8,7 @@ updated in O(p²) per pivot by one of four formulas.
 
 from __future__ import annotations
 
+import time
 import warnings
 
 import numpy as np
@@ -17,6 +18,10 @@ from scipy.linalg.blas import dger
 from ..solution import Status
 
 _TIE = 1e-12  # relative tolerance for ties in the ratio and lexicographic tests
+# absolute part of a tie in the ratio test, in the scaled units (every component's data have
+# max |r̃| = 1): a value this small is round-off; a tie is relative to each value itself, not
+# to the largest one (which can be 1e3 where a value of 1e-10 still matters)
+_TIE_ABS = 1e-14
 _BIG_AMONG_TIES = 1e-3  # tied rows whose pivot is below this fraction of the largest drop out
 
 
@@ -59,9 +64,20 @@ class _Basis:
     def recompute_values(self) -> None:
         p, rs = self.p, self.rs[: self.p]
         if p:
-            xX = self.Kinv @ self.r[rs]
-            # one step of iterative refinement
-            xX += self.Kinv @ (self.r[rs] - self.K() @ xX)
+            rR = self.r[rs]
+            K = self.K()
+            xX = self.Kinv @ rR
+            # iterative refinement while it helps (at most 3 steps: K⁻¹ may carry drift)
+            res = rR - K @ xX
+            size = np.abs(res).max()
+            for _ in range(3):
+                step = self.Kinv @ res
+                xX += step
+                res = rR - K @ xX
+                new = np.abs(res).max()
+                if not new < 0.5 * size:
+                    break
+                size = new
             self.xX[:p] = xX
             self.z = self.r - self.AX[:, :p] @ xX
         else:
@@ -241,8 +257,8 @@ def _choose_leaving(B: _Basis, aX, beta, first: bool, pivot_tol: float, art_rule
         cand = np.flatnonzero((alpha < 0) & bounded)
         ratio = x[cand] / alpha[cand]  # θ needed to lift x_i to 0
         theta = ratio.max()
-        scale = max(1.0, float(np.max(np.abs(x))))
-        tied = cand[x[cand] - theta * alpha[cand] <= _TIE * scale]
+        xc = x[cand]
+        tied = cand[xc - theta * alpha[cand] <= _TIE * np.abs(xc) + _TIE_ABS]
         sign = -1.0
     else:
         cand = np.flatnonzero((alpha > pivot_tol) & bounded)
@@ -250,8 +266,7 @@ def _choose_leaving(B: _Basis, aX, beta, first: bool, pivot_tol: float, art_rule
             return None
         xc = np.maximum(x[cand], 0.0)
         theta = float(np.min(xc / alpha[cand]))
-        scale = max(1.0, float(np.max(np.abs(x))))
-        tied = cand[xc - theta * alpha[cand] <= _TIE * scale]
+        tied = cand[xc - theta * alpha[cand] <= _TIE * xc + _TIE_ABS]
         sign = 1.0
         art = np.flatnonzero(B.xs[:p] == B.ART)
         if art_rule and art.size and art[0] in tied:  # the artificial leaves on a tie
@@ -308,7 +323,9 @@ def _start_from(B: _Basis, basis, factor, rng) -> bool:
 
 
 def _run(lcp, *, cap_iter, d, check_every, refactor_tol, pivot_tol, basis, factor, rng, tol,
-         art_rule):
+         art_rule, deadline=float("inf"), feas_tol=None):
+    """Lemke on the scaled system ``lcp`` from ``basis`` (None: from ``w = 0``); a start
+    whose basic values are ≥ ``−feas_tol`` (default ``tol``) is the answer at once."""
     n = lcp.n
     B = _Basis(lcp.M, lcp.r, n + 1)
     if lcp.free is not None:
@@ -316,7 +333,7 @@ def _run(lcp, *, cap_iter, d, check_every, refactor_tol, pivot_tol, basis, facto
     if basis is not None and not _start_from(B, basis, factor, rng):
         return B, Status.NUMERICAL_ERROR, 0, "warm-start basis is singular"
     p = B.p
-    if feasible(B, tol):
+    if feasible(B, tol if feas_tol is None else feas_tol):
         return B, Status.SOLVED, 0, ""
     # the artificial column: −d cold; −C·1 from a warm basis (so that C⁻¹a = −1)
     if basis is None:
@@ -326,7 +343,11 @@ def _run(lcp, *, cap_iter, d, check_every, refactor_tol, pivot_tol, basis, facto
         B.art_col = -(ones_Y + B.AX[:, :p] @ np.ones(p))
     var, is_w, first = B.ART, True, True
     it = 0
+    clock = time.perf_counter
     while it < cap_iter:
+        if clock() > deadline:
+            B.recompute_values()
+            return B, Status.TIME_LIMIT, it, f"time limit reached after {it} pivots"
         a = B.column(var, is_w)
         aX, beta = B.direction(a)
         choice = _choose_leaving(B, aX, beta, first, pivot_tol, art_rule)

@@ -59,40 +59,17 @@ def _crash_basis(sc: _Scaled, blocks) -> np.ndarray | None:
     return basis
 
 
-def _pow2(x: np.ndarray) -> np.ndarray:
-    return np.exp2(np.round(np.log2(x)))
-
-
-def _equilibrate(lcp: LCP, sweeps: int = 3) -> _Scaled:
-    """Scale ``w`` and ``z`` (powers of 2, so the scaling adds no rounding).
-
-    With the block layout of eq. (43), by physical dimension first: the displacement-like
-    variables (``D_T−, q±`` in ``w``; ``D_n, D_T+`` in ``z``) are divided by the flexibility
-    scale ``Ū`` (the mean diagonal of ``B_tt``), the force-like ones left alone, so that
-    ``B/Ū``, ``A``, ``2μ`` and ``I`` all become O(1). In physical units (``B ~ 1/E``) the
-    rigid-body and friction-cone entries otherwise dwarf the flexibilities in the same rows
-    and columns, and every pivot and tie tolerance sees the elastic coupling as noise. Then
-    Ruiz sweeps (Ruiz 2001) bring row and column maxima near 1 (all a plain LCP gets).
-    """
-    M, r, n = lcp.M, lcp.r, lcp.n
-    dw, dz = np.ones(n), np.ones(n)
-    b = lcp.blocks
-    if b is not None and b.k:
-        Btt = np.abs(np.diag(M[b.slice(1), b.slice(1)]))
-        U = float(Btt.mean()) if Btt.any() else float(np.abs(M[: 2 * b.k, : 2 * b.k]).max())
-        if U > 0:
-            U = float(_pow2(np.array(U)))
-            for blk in (2, 3, 4):
-                dw[b.slice(blk)] = U
-            for blk in (0, 1):
-                dz[b.slice(blk)] = U
-    A = np.abs(M)
-    for _ in range(sweeps):
-        rmax = (A * dw[None, :]).max(axis=1) / dz
-        rmax[rmax == 0] = 1.0
-        dz = dz * _pow2(np.sqrt(rmax))
-        cmax = (A / dz[:, None]).max(axis=0) * dw
-        cmax[cmax == 0] = 1.0
-        dw = dw / _pow2(np.sqrt(cmax))
-    return _Scaled(np.asfortranarray(M * (dw[None, :] / dz[:, None])), r / dz, dw, dz)
-
+def normalized(sc: _Scaled, lcp: LCP) -> _Scaled:
+    """``sc`` with the right-hand side of each connected component of ``M``
+    (:class:`lcpfric.scaling.Equilibration`) divided by its largest ``|r̃_i|`` (folded into
+    ``D_w`` and ``D_z``: a factor common to one component's rows and columns leaves ``M̃``
+    unchanged). Every component's data are then of size 1, so that the pivoting tolerances
+    are relative to each independent part of the problem, however small its load."""
+    eq = lcp.equilibration
+    rows = eq.row_comp if sc.keep is None else eq.row_comp[sc.keep]
+    cols = eq.col_comp if sc.keep is None else eq.col_comp[sc.keep]
+    lvl = np.zeros(eq.n_comp)
+    np.maximum.at(lvl, rows, np.abs(sc.r))
+    lvl[~(lvl > 0)] = 1.0
+    return _Scaled(sc.M, sc.r / lvl[rows], sc.dw * lvl[cols], sc.dz * lvl[rows], sc.keep,
+                   sc.free)

@@ -21,10 +21,14 @@ Rules that matter on the LCPs of eq. (43):
   ``q`` is basic (the given one, else a crash basis from a pivoted QR of the ``V`` rows). If
   that ends without a solution, it falls back to (43) as written, cold. ``extras["attempts"]``
   records what was tried.
-* **Scaling** (``scale=True``). Positive diagonal scalings keep complementarity; the LCP of
-  (43) in physical units mixes flexibilities ~1/E with the O(1) entries of the friction cone
-  and the rigid-body rows, so the backend first scales by physical dimension, then by Ruiz
-  sweeps (:func:`lcpfric.backends._scaling._equilibrate`).
+* **Invariant to units** (``scale=True``). Positive diagonal scalings keep complementarity;
+  the LCP of (43) in physical units mixes flexibilities ~1/E with the O(1) entries of the
+  friction cone and the rigid-body rows. The backend pivots on ``M̃ = D_z⁻¹ M D_w`` with the
+  covariant equilibration of :mod:`lcpfric.scaling` (the same scales the certificate uses),
+  and the right-hand side of each connected component of ``M`` normalised to
+  ``max |r̃| = 1``: the scaled problem, hence every pivot, tie and feasibility tolerance
+  below, is the same in any units (to the equilibration's 1e-12), and the covering vector
+  is ``d̃ = 1`` in these units.
 
 Representation (:mod:`lcpfric.backends._pivoting`). With ``X`` the basic variables whose
 columns are not unit vectors and ``R`` the rows whose ``z_i`` is non-basic, ``C x = r``
@@ -45,17 +49,26 @@ Crash start (``crash_start=True``). Without a warm start, a few block principal 
 then pivots from it (often not at all). ``extras["crash"]`` says how it went. With
 ``crash_start=False`` the method is Lemke's from ``w = 0``, pivot for pivot.
 
-Native options: ``covering`` (``d``, default ones), ``check_every`` (25), ``refactor_tol``
+Restarts. Lemke's method can end on a ray although a solution exists unless ``M`` is
+copositive-plus (Cottle, Pang & Stone, Thm 4.4.13), and the ``M`` of (43) is not for μ > 0.
+A cold run that ends without a solution is repeated ``ray_restarts`` times (2) with another
+covering vector (seeded by ``seed``), each a different path.
+
+Native options: ``covering`` (``d``, in the units of the LCP as given; default: ones in the
+scaled units; given, no restarts), ``ray_restarts`` (2), ``check_every`` (25), ``refactor_tol``
 (1e-9), ``pivot_tol`` (1e-9: the smallest entry of the entering column, in the scaled
 problem's units, that may block), ``artificial_leaves_on_tie`` (True; False shows what the
 rule prevents), ``mixed`` (True), ``scale`` (True), ``blas_threads`` (1: every pivot is a
 memory-bound BLAS-2 operation and a multi-threaded BLAS only adds synchronisation, measured
 4× slower on a busy 2-core machine; applied through threadpoolctl when installed, n ≥ 200;
-None leaves the BLAS alone). ``max_iter`` defaults to ``max(1000, 50 n)`` pivots.
+None leaves the BLAS alone). ``max_iter`` defaults to ``max(1000, 50 n)`` pivots;
+``time_limit`` (seconds) stops the pivoting with ``Status.TIME_LIMIT`` (checked at every
+pivot and between starts).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -68,11 +81,14 @@ from ..lcp import LCP
 from ..solution import BackendResult, Status
 from ._crash import crash
 from ._pivoting import _run
-from ._scaling import _crash_basis, _equilibrate, _free_rigid_body, _Scaled
+from ._scaling import _crash_basis, _free_rigid_body, _Scaled, normalized
 
 __all__ = ["solve", "LemkeFactor"]
 
 _THREADS_FROM_N = 200  # below this size pinning costs more than it saves
+# a run's end is polished (once more from its basis) unless its point passes the certificate
+# at this fraction of the tolerance: the decision at tol then does not hang on round-off
+_MARGIN = 0.01
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,6 +171,7 @@ def solve(
     tol: float = 1e-10,
     max_iter: int | None = None,
     warm_start=None,
+    time_limit: float = math.inf,
     covering=None,
     check_every: int = 25,
     refactor_tol: float = 1e-9,
@@ -165,34 +182,43 @@ def solve(
     scale: bool = True,
     mixed: bool = True,
     crash_start: bool = True,
+    ray_restarts: int = 2,
 ) -> BackendResult:
     """Solve ``lcp`` by lexicographic Lemke (see the module docstring)."""
     t0 = time.perf_counter()
     n = lcp.n
     cap_iter = max(1000, 50 * n) if max_iter is None else int(max_iter)
-    d = np.ones(n) if covering is None else np.asarray(covering, dtype=float)
-    if d.shape != (n,) or not np.all(d > 0) or not np.all(np.isfinite(d)):
+    d = None if covering is None else np.asarray(covering, dtype=float)
+    if d is not None and (d.shape != (n,) or not np.all(d > 0) or not np.all(np.isfinite(d))):
         raise InputError(f"covering: expected {n} positive finite entries")
     basis, factor = _warm_basis(lcp, warm_start)
     rng = np.random.default_rng(seed)
     opts = dict(cap_iter=cap_iter, check_every=check_every, refactor_tol=refactor_tol,
-                pivot_tol=pivot_tol, rng=rng, tol=tol, art_rule=artificial_leaves_on_tie)
+                pivot_tol=pivot_tol, rng=rng, tol=tol, art_rule=artificial_leaves_on_tie,
+                deadline=t0 + time_limit)
     opts["threads"] = blas_threads if n >= _THREADS_FROM_N else None
     sc, B, status, it, msg, extras = _attempts(lcp, basis, factor, d, scale, mixed,
-                                               crash_start, opts)
+                                               crash_start, opts, int(ray_restarts))
     return _result(lcp, sc, B, status, it, msg, extras, t0)
 
 
-def _systems(lcp: LCP, basis, factor, scale: bool, mixed: bool, use_crash: bool, extras):
-    """(label, scaled system, starting basis, factor) to try in turn: the mixed LCP with
-    ``q`` free from the given basis, else from a crash basis; then the LCP as written, cold."""
+def _systems(lcp: LCP, basis, factor, scale: bool, mixed: bool, use_crash: bool, extras,
+             restarts: int = 0, rng=None):
+    """(label, scaled system, starting basis, factor, pivot budget, covering) to try in
+    turn: the mixed LCP with ``q`` free from the given basis, else from a crash basis; then
+    the LCP as written, cold, and ``restarts`` times more with another covering vector."""
     n, blocks = lcp.n, lcp.blocks
     if factor is not None and factor.scaled is not None:
         fs = factor.scaled
         keep = fs.keep if fs.keep is not None else slice(None)
-        yield "factor", _Scaled(fs.M, lcp.r[keep] / fs.dz, fs.dw, fs.dz, fs.keep, fs.free), \
-            _reduce(basis, fs, blocks), factor, None
-    full = _equilibrate(lcp) if scale else _Scaled(lcp.M, lcp.r, np.ones(n), np.ones(n))
+        yield "factor", normalized(
+            _Scaled(fs.M, lcp.r[keep] / fs.dz, fs.dw, fs.dz, fs.keep, fs.free), lcp
+        ), _reduce(basis, fs, blocks), factor, None, None
+    if scale:
+        eq = lcp.equilibration
+        full = normalized(_Scaled(eq.scaled(lcp.M), lcp.r / eq.dz, eq.dw, eq.dz), lcp)
+    else:
+        full = _Scaled(lcp.M, lcp.r, np.ones(n), np.ones(n))
     system = _free_rigid_body(full, blocks) if mixed and blocks is not None and blocks.m \
         else full
     starts = [("basis", _reduce(basis, system, blocks), None)]
@@ -208,8 +234,10 @@ def _systems(lcp: LCP, basis, factor, scale: bool, mixed: bool, use_crash: bool,
     for label, b, budget in starts:
         if b is not None and not any(np.array_equal(b, t) for t in tried):
             tried.append(b)
-            yield label, system, b, None, budget
-    yield "cold", full, None, None, None
+            yield label, system, b, None, budget, None
+    yield "cold", full, None, None, None, None
+    for j in range(restarts):  # a ray proves nothing unless M is copositive-plus: other paths
+        yield f"cold, covering {j + 2}", full, None, None, None, rng.uniform(1.0, 4.0, n)
 
 
 def _reduce(basis, sc: _Scaled, blocks):
@@ -222,56 +250,71 @@ def _reduce(basis, sc: _Scaled, blocks):
     return b if b[q].all() else None
 
 
-def _unit_rhs(sc: _Scaled) -> _Scaled:
-    """``r̃`` scaled to ``‖r̃‖∞ ≈ 1`` (a power of 2, folded into ``D_w`` and ``D_z``, so
-    ``M̃`` is unchanged): the solution is linear in ``r`` along a basis, and the pivoting
-    tolerances are then relative to the data, also for the tiny increments of a stepper."""
-    rmax = float(np.max(np.abs(sc.r))) if sc.n else 0.0
-    if not rmax > 0:
-        return sc
-    s = float(np.exp2(np.round(np.log2(rmax))))
-    return _Scaled(sc.M, sc.r / s, sc.dw * s, sc.dz * s, sc.keep, sc.free)
-
-
-def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts):
+def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts, restarts=0):
+    """Lemke from each start of :func:`_systems` in turn, until one ends on a basis the
+    certificate accepts, the starts run out or the time is up. Returns the system and the
+    state of the last run."""
     extras = {"warm_start": basis is not None, "reused_factor": False, "attempts": []}
     it_total = 0
-    for label, sc, b, fac, budget in _systems(lcp, basis, factor, scale, mixed, use_crash,
-                                              extras):
-        sc = _unit_rhs(sc)
-        dd = (d if sc.keep is None else d[sc.keep]) / sc.dz
+    last = None
+    systems = _systems(lcp, basis, factor, scale, mixed, use_crash, extras,
+                       restarts if d is None else 0, opts["rng"])
+    for label, sc, b, fac, budget, cover in systems:
+        if last is not None and time.perf_counter() > opts["deadline"]:
+            sc, B, _, _ = last
+            status, msg = Status.TIME_LIMIT, f"time limit reached after {it_total} pivots"
+            break
+        if cover is not None and last[2] is not Status.RAY_TERMINATION:
+            break  # restarts answer a ray only (not the work limit, nor a singular basis)
+        if cover is not None:
+            dd = cover
+        else:
+            dd = np.ones(sc.n) if d is None else (d if sc.keep is None else d[sc.keep]) / sc.dz
         o = dict(opts)
         threads = o.pop("threads")
         if budget is not None:
             o["cap_iter"] = min(o["cap_iter"], budget)
         with blas_limit(threads):  # the pivots are BLAS-2; the crash's LUs are not pinned
             B, status, it, msg = _run(sc, basis=b, factor=fac, d=dd, **o)
+            if status is Status.SOLVED and not _holds(lcp, sc, B, _MARGIN * o["tol"]):
+                # an end infeasible by a little (the pivot tolerance lets a value whose rate
+                # is below it drift, and a degenerate pivot decides on values that carry the
+                # inverse's drift): Lemke once more from that very basis, on a budget
+                extras["attempts"].append(dict(start=label, mixed=sc.keep is not None,
+                                               status="short of the certificate's margin",
+                                               pivots=it))
+                it_total += it
+                o2 = dict(o, cap_iter=min(o["cap_iter"], 20 + sc.n // 10), feas_tol=0.0)
+                B2, status2, it, msg2 = _run(sc, basis=B.basis(), factor=None,
+                                             d=np.ones(sc.n), **o2)
+                label = "its final basis"
+                if status2 is Status.SOLVED or not _holds(lcp, sc, B, o["tol"]):
+                    B, status, msg = B2, status2, msg2
+                if status is Status.SOLVED and not _holds(lcp, sc, B, o["tol"]):
+                    status = Status.NUMERICAL_ERROR  # rejected: the next start
         it_total += it
-        if status is Status.SOLVED and it and label != "cold" and not _holds(lcp, sc, B,
-                                                                            o["tol"]):
-            status = Status.NUMERICAL_ERROR  # rejected by the certificate: the next start
         extras["attempts"].append(dict(start=label, mixed=sc.keep is not None,
                                        status=status.value, pivots=it))
-        if status is Status.SOLVED:
-            extras["reused_factor"] = fac is not None
+        last = (sc, B, status, msg)
+        if status in (Status.SOLVED, Status.TIME_LIMIT):
+            extras["reused_factor"] = status is Status.SOLVED and fac is not None
             break
     extras["restarted_cold"] = len(extras["attempts"]) > 1
     return sc, B, status, it_total, msg, extras
 
 
 def _holds(lcp, sc, B, tol) -> bool:
-    """After pivots from a warm or crash start, the final basis re-checked on a fresh
-    ``K⁻¹`` against the certificate of the LCP as given: the drift of the updated inverse,
-    or the scaled tolerances, can end a run on a basis that is infeasible by a little in the
-    original units; then the next start is tried (the last one, cold, is left to the
-    registry's certificate)."""
-    if lcp.residuals(_point(lcp, sc, B, True)[0]).passes(tol):
+    """The final basis checked against the certificate of the LCP as given, and if it fails,
+    again on a fresh ``K⁻¹``: the drift of the updated inverse can end a run on a basis that
+    is infeasible by a little. A warm or crash start that still fails is followed by the
+    next start; a cold run's point is left to the registry's certificate."""
+    if lcp.passes(_point(lcp, sc, B, True)[0], None, tol):
         return True  # the common case: one residual, no refactorization
     try:
         B.refactor()
     except (np.linalg.LinAlgError, sla.LinAlgWarning, ValueError):
         return False
-    return lcp.residuals(_point(lcp, sc, B, True)[0]).passes(tol)
+    return lcp.passes(_point(lcp, sc, B, True)[0], None, tol)
 
 
 def _point(lcp, sc, B, solved: bool):

@@ -25,13 +25,17 @@ Modules: :mod:`~lcpfric.fem.elasticity` (weak forms), :mod:`~lcpfric.fem.meshes`
 :mod:`~lcpfric.fem.fields` (recovery and VTU export).
 """
 
-from .body import Body, NodalForce, Pressure, RigidForce, Support, Traction
-from .condense import Condensed, condense
-from .contact import ContactPair, PairGeometry, pair_nodes
-from .elasticity import lame, stiffness_form
-from .fields import BodyField, Fields, RegionTraction, export_vtu, recover
-from .meshes import block, graded, refined_line
-from .model import ContactModel, LoadPattern
+from .._optional import check
+
+check("skfem", "fem", "lcpfric.fem (the finite-element layer)")
+
+from .body import Body, NodalForce, Pressure, RigidForce, Support, Traction  # noqa: E402
+from .condense import Condensed, condense  # noqa: E402
+from .contact import ContactPair, PairGeometry, pair_nodes  # noqa: E402
+from .elasticity import lame, stiffness_form  # noqa: E402
+from .fields import BodyField, Fields, RegionTraction, export_vtu, recover  # noqa: E402
+from .meshes import block, graded, refined_line  # noqa: E402
+from .model import ContactModel, LoadPattern  # noqa: E402
 
 __all__ = [
     "Body",

@@ -19,6 +19,7 @@ import os
 
 import numpy as np
 
+from .._optional import require
 from ..path import EventKind
 from .layer import COMNINOU_BARBER, PAPER, LayerResult
 
@@ -110,7 +111,7 @@ def _ends(result: LayerResult):
 
 def traction_figures(result: LayerResult, out_dir: str, xlim: float = 4.0) -> list[str]:
     """``pressure.png`` and ``shear.png``: p/P₀ and q/P₀ against x/a at A, B and C."""
-    import matplotlib
+    matplotlib = require("matplotlib", "studies", "the scene's figures")
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -148,7 +149,7 @@ def traction_figures(result: LayerResult, out_dir: str, xlim: float = 4.0) -> li
 def slip_zone_figure(result: LayerResult, out_dir: str, ylim: float = 3.0) -> str:
     """``slip_zones.png``: per segment, the slipping nodes (their tributary span in x/a)
     against λ, with the C&B zones at A and B marked."""
-    import matplotlib
+    matplotlib = require("matplotlib", "studies", "the scene's figures")
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -1,0 +1,226 @@
+"""The certificate: when a claimed solution of ``z = M w + r`` counts as found.
+
+This page is the definition; everything that decides ``found`` (``Solution.found``, the
+Lemke backend's restarts, the QP backends' fixed points, the stepper's steps) calls it.
+
+Scales. The LCP keeps its solutions under every change of units ``M' = R M C``, ``r' = R r``
+(``R``, ``C`` positive diagonal: ``w' = C⁻¹ w``, ``z' = R z``), so nothing may be judged in
+absolute terms. Two scales, both of which change with the units exactly as ``z`` and ``w``
+do:
+
+* the **problem's scales** ``s_z = σ d_z`` of each row and ``s_w = σ d_w`` of each column:
+  ``d_z``, ``d_w`` the covariant equilibration of ``M`` and ``σ`` the size of ``r`` in its
+  units, per connected component of ``M`` (:mod:`lcpfric.scaling`);
+* the **row's own terms** ``T_i = Σ_j |M_ij| |w_j| + |r_i|`` (Oettli & Prager): a value of
+  ``z_i`` below ``tol·T_i`` is what perturbing every entry of row ``i`` of ``M`` and ``r`` by
+  a relative ``tol`` can produce, so it is zero as far as the data can tell.
+
+With ``Z_i = max(s_z,i, T_i)`` the scale of row ``i``, a value ``z_i`` is measured as
+``z_i / Z_i``, and a value ``w_j`` as ``min(|w_j| / s_w,j, |w_j| max_i |M_ij| / Z_i)``: small
+when it is small against the problem's scale of ``w_j``, or when what it contributes to every
+row is small against that row's scale (then zeroing it is a perturbation of the data within
+``tol``). The four measures, each a maximum over the indices (0 where nothing is violated):
+
+``w_negative``     a negative ``w_j``;
+``z_negative``     a negative ``z_i``;
+``complementary``  ``min`` of the two measures where both ``w_j`` and ``z_j`` are positive;
+``consistent``     ``|z_i − (M w + r)_i| / Z_i``, when the backend reports its own ``z``.
+
+``relative`` is their maximum, and ``found`` means ``relative ≤ tol``: the point is, within
+a relative ``tol`` of every entry of the data or of the problem's own scales, an exact
+solution. There is no absolute floor, so the decision is the same in any units: scaling a
+problem and its claimed solution by any positive row, column or overall factors changes
+these numbers by round-off only (the equilibration is covariant to 1e-12).
+
+For an LCP built by a :class:`~lcpfric.ContactProblem` the contact conditions are checked as
+well, node by node in physical terms (:class:`ContactResiduals`: ``P ≥ 0``, ``|S_T| ≤ μP``,
+gap ``D_n ≥ 0`` with ``P D_n = 0``, slip ``D_T`` against ``S_T`` at the cone's edge, the
+rigid bodies' equilibrium), each relative to the problem's force and displacement scales;
+``relative`` includes them.
+
+``natural`` (Siconos' natural-map residual ``‖min(w, z)‖₂ / max(1, ‖r‖₂)``) and the absolute
+``complementarity``, ``w_min``, ``z_min``, ``equation`` are reported for comparison with other
+codes; they decide nothing.
+
+A row with no scale at all (``s_z,i = 0`` and every term zero: a component of ``M`` whose
+rows all have ``r = 0``) has only exact zeros negligible.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Residuals", "ContactResiduals", "Scales", "residuals", "passes"]
+
+
+@dataclass(frozen=True)
+class Scales:
+    """The problem's scales of one LCP: ``z_floor = σ d_z`` per row, ``w_floor = σ d_w``
+    per column (see the module docstring)."""
+
+    z_floor: np.ndarray
+    w_floor: np.ndarray
+
+
+@dataclass(frozen=True)
+class ContactResiduals:
+    """The contact conditions of a :class:`~lcpfric.ContactProblem` solution, per node,
+    relative to the force scale ``force`` and the displacement scale of each node
+    (``displacement[i]``, its own flexibility times ``force``). Arrays of length k (the
+    equilibrium: m). ``worst`` names the largest violation, e.g. ``'cone at node 3'``."""
+
+    force: float
+    displacement: np.ndarray
+    P_negative: np.ndarray
+    cone: np.ndarray
+    gap_negative: np.ndarray
+    normal: np.ndarray  # P > 0 with an open gap
+    slip: np.ndarray  # slip D_T not against S_T at the cone's edge
+    equilibrium: np.ndarray
+
+    @property
+    def relative(self) -> float:
+        return max((float(a.max(initial=0.0)) for a in self._arrays().values()), default=0.0)
+
+    def _arrays(self) -> dict[str, np.ndarray]:
+        return dict(P_negative=self.P_negative, cone=self.cone, gap_negative=self.gap_negative,
+                    normal=self.normal, slip=self.slip, equilibrium=self.equilibrium)
+
+    @property
+    def worst(self) -> str:
+        name, a = max(self._arrays().items(), key=lambda kv: kv[1].max(initial=0.0))
+        if not a.size or a.max() <= 0:
+            return ""
+        where = "rigid-body row" if name == "equilibrium" else "node"
+        return f"{name} at {where} {int(np.argmax(a))}"
+
+
+@dataclass(frozen=True)
+class Residuals:
+    """What a candidate ``(w, z)`` achieves (definitions in :mod:`lcpfric.certificate`).
+
+    The certificate: ``w_negative``, ``z_negative``, ``complementary``, ``consistent``
+    (scale-invariant) and, for a contact problem, ``contact``; ``relative`` is the largest.
+    For comparison only: ``natural`` (Siconos' measure), and the absolute
+    ``complementarity = max |min(w, z)|``, ``w_min``, ``z_min`` and
+    ``equation = ‖z − (M w + r)‖∞``.
+    """
+
+    natural: float
+    complementarity: float
+    w_min: float
+    z_min: float
+    equation: float
+    w_negative: float = 0.0
+    z_negative: float = 0.0
+    complementary: float = 0.0
+    consistent: float = 0.0
+    contact: ContactResiduals | None = None
+
+    @property
+    def relative(self) -> float:
+        """The certificate's measure: ``passes(tol)`` iff ``relative ≤ tol``."""
+        own = max(self.w_negative, self.z_negative, self.complementary, self.consistent)
+        return own if self.contact is None else max(own, self.contact.relative)
+
+    def passes(self, tol: float) -> bool:
+        """The certificate: every scale-invariant measure ≤ ``tol``."""
+        return bool(self.relative <= tol)
+
+    def as_dict(self) -> dict[str, float]:
+        out = {"relative": self.relative, "w_negative": self.w_negative,
+               "z_negative": self.z_negative, "complementary": self.complementary,
+               "consistent": self.consistent}
+        if self.contact is not None:
+            out["contact"] = self.contact.relative
+        out.update(natural=self.natural, complementarity=self.complementarity,
+                   w_min=self.w_min, z_min=self.z_min, equation=self.equation)
+        return out
+
+
+def _ratio(a: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """``a / scale`` with ``0 / 0 = 0`` and ``x / 0 = ±inf``."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = a / scale
+    out[a == 0] = 0.0
+    return out
+
+
+def _effect(absM_cols: np.ndarray, w_cols: np.ndarray, Z: np.ndarray) -> np.ndarray:
+    """``|w_j| max_i |M_ij| / Z_i`` for the given columns (rows with ``Z_i = 0`` carry no
+    term of a non-zero ``w_j``, so they are left out)."""
+    inv = np.zeros_like(Z)
+    np.divide(1.0, Z, out=inv, where=Z > 0)
+    if not absM_cols.size:
+        return np.zeros(absM_cols.shape[1])
+    return np.abs(w_cols) * (absM_cols * inv[:, None]).max(axis=0)
+
+
+def _measures(w, z, zc, Z, scales: Scales, effect, above: float = 0.0):
+    """The four measures, with row scales ``Z`` and ``effect(J)`` giving the effect measure
+    of the columns ``J``; returns ``(w_negative, z_negative, complementary, consistent)``.
+    The effect is computed only where the floor's measure of ``w`` exceeds ``above`` and
+    matters (a negative ``w``, or a complementary pair whose ``z`` measure does too): below
+    ``above`` the values are then bounds, exact above it."""
+    zrel = _ratio(z, Z)
+    wabs = _ratio(np.abs(w), scales.w_floor)
+    J = np.flatnonzero((wabs > above) & ((w < 0) | (zrel > above)))
+    wrel = np.where(w < 0, -wabs, wabs)
+    if J.size:
+        e = effect(J)
+        wrel[J] = np.sign(w[J]) * np.minimum(wabs[J], e)
+    w_neg = float(max(0.0, -wrel.min(initial=0.0)))
+    z_neg = float(max(0.0, -zrel.min(initial=0.0)))
+    both = (wrel > 0) & (zrel > 0)
+    comp = float(np.minimum(wrel[both], zrel[both]).max(initial=0.0))
+    cons = 0.0 if zc is z else float(_ratio(np.abs(z - zc), Z).max(initial=0.0))
+    return w_neg, z_neg, comp, cons
+
+
+def residuals(M: np.ndarray, r: np.ndarray, scales: Scales, w: np.ndarray, z=None,
+              contact=None) -> Residuals:
+    """All the residuals of ``(w, z)`` (``z = M w + r`` when None); ``contact`` a function
+    ``(w, z) -> ContactResiduals`` for a contact problem."""
+    Mw = M @ w
+    zc = Mw + r
+    z = zc if z is None else z
+    if not (np.all(np.isfinite(w)) and np.all(np.isfinite(z))):
+        inf = float("inf")
+        return Residuals(inf, inf, -inf, -inf, inf, inf, inf, inf, inf)
+    absM = np.abs(M)
+    Z = np.maximum(scales.z_floor, absM @ np.abs(w) + np.abs(r))
+    meas = _measures(w, z, zc, Z, scales, lambda J: _effect(absM[:, J], w[J], Z))
+    m = np.minimum(w, z)
+    return Residuals(
+        natural=float(np.linalg.norm(m) / max(1.0, np.linalg.norm(r))),
+        complementarity=float(np.max(np.abs(m))),
+        w_min=float(np.min(w)), z_min=float(np.min(z)),
+        equation=float(np.max(np.abs(z - zc))),
+        w_negative=meas[0], z_negative=meas[1], complementary=meas[2], consistent=meas[3],
+        contact=None if contact is None else contact(w, z),
+    )
+
+
+def passes(M: np.ndarray, r: np.ndarray, scales: Scales, w: np.ndarray, z, tol: float,
+           contact=None) -> bool:
+    """``residuals(...).passes(tol)``, decided with one product with ``M`` where it can be.
+
+    The row scale is first bounded below by ``max(s_z, |(M w)_i| + |r_i|) ≤ Z_i``, which
+    bounds every measure above; only where such a bound exceeds ``tol`` are the exact row
+    scales (and, for ``w``, the exact effects) computed. The decision is the exact one."""
+    zc = M @ w + r
+    z = zc if z is None else z
+    if not (np.all(np.isfinite(w)) and np.all(np.isfinite(z))):
+        return False
+    Zlo = np.maximum(scales.z_floor, np.abs(zc - r) + np.abs(r))
+    bound = _measures(w, z, zc, Zlo, scales,
+                      lambda J: _effect(np.abs(M[:, J]), w[J], Zlo), above=tol)
+    if max(bound) > tol:
+        Z = np.maximum(scales.z_floor, np.abs(M) @ np.abs(w) + np.abs(r))
+        exact = _measures(w, z, zc, Z, scales, lambda J: _effect(np.abs(M[:, J]), w[J], Z),
+                          above=tol)
+        if max(exact) > tol:
+            return False
+    return contact is None or contact(w, z).relative <= tol
