@@ -14,7 +14,7 @@ import numpy as np
 from . import certificate
 from .certificate import Residuals, Scales
 from .errors import InputError
-from .scaling import Equilibration, equilibrate, rhs_level
+from .scaling import Equilibration, equilibrate, lcp_components, rhs_level
 
 __all__ = ["LCP", "Blocks", "Residuals", "as_matrix", "as_vector"]
 
@@ -170,6 +170,15 @@ class LCP:
         if eq is None:
             eq = self._shared["equilibration"] = equilibrate(self.M)
         return eq
+
+    @property
+    def components(self) -> tuple[int, np.ndarray]:
+        """``(count, label)``: the independent sub-problems of this LCP
+        (:func:`lcpfric.scaling.lcp_components`)."""
+        comp = self._shared.get("components")
+        if comp is None:
+            comp = self._shared["components"] = lcp_components(self.equilibration)
+        return comp
 
     @property
     def scales(self) -> Scales:

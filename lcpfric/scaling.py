@@ -43,7 +43,7 @@ import scipy.sparse as sp
 import scipy.sparse.csgraph as csgraph
 import scipy.sparse.linalg as spla
 
-__all__ = ["Equilibration", "equilibrate", "rhs_level"]
+__all__ = ["Equilibration", "equilibrate", "rhs_level", "lcp_components"]
 
 _CG_RTOL = 1e-12  # relative residual of the Curtis–Reid normal equations
 _CG_MAXITER = 200  # measured: 13–20 iterations on friction LCPs of n = 60 … 6000
@@ -62,6 +62,14 @@ class Equilibration:
     col_comp: np.ndarray
     n_comp: int
     iterations: int = 0
+
+    def restricted(self, index: np.ndarray) -> Equilibration:
+        """The scales of the rows and columns ``index`` (of a square ``M``): those of the
+        principal submatrix ``M[index, index]`` when ``index`` is a union of components."""
+        lab, inv = np.unique(np.concatenate([self.row_comp[index], self.col_comp[index]]),
+                             return_inverse=True)
+        return Equilibration(self.dz[index], self.dw[index], inv[:index.size],
+                             inv[index.size:], int(lab.size))
 
     def scaled(self, M: np.ndarray) -> np.ndarray:
         """``M̃ = diag(dz)⁻¹ M diag(dw)`` (Fortran order, for column access)."""
@@ -212,3 +220,16 @@ def rhs_level(eq: Equilibration, r: np.ndarray) -> np.ndarray:
     lvl = np.zeros(eq.n_comp)
     np.maximum.at(lvl, eq.row_comp, np.abs(r) / eq.dz)
     return lvl
+
+
+def lcp_components(eq: Equilibration) -> tuple[int, np.ndarray]:
+    """``(count, label)``: the independent sub-problems of a square LCP. Index ``i`` joins
+    the component of row ``i`` to that of column ``i`` (``w_i ⊥ z_i``), so a label groups
+    indices whose rows and columns touch only each other: ``z_I = M[I, I] w_I + r_I``."""
+    n = eq.dz.shape[0]
+    if eq.n_comp == 1:
+        return 1, np.zeros(n, dtype=np.int64)
+    link = sp.coo_matrix((np.ones(n), (eq.row_comp, eq.col_comp)),
+                         shape=(eq.n_comp, eq.n_comp))
+    count, lab = csgraph.connected_components(link, directed=False)
+    return int(count), lab[eq.row_comp].astype(np.int64)

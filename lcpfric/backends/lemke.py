@@ -77,7 +77,7 @@ import scipy.linalg as sla
 
 from .._threads import blas_limit
 from ..errors import InputError
-from ..lcp import LCP
+from ..lcp import LCP, Blocks
 from ..solution import BackendResult, Status
 from ._crash import crash
 from ._pivoting import _run
@@ -197,9 +197,81 @@ def solve(
                 pivot_tol=pivot_tol, rng=rng, tol=tol, art_rule=artificial_leaves_on_tie,
                 deadline=t0 + time_limit)
     opts["threads"] = blas_threads if n >= _THREADS_FROM_N else None
+    if basis is None and d is None and scale:
+        parts = _parts(lcp)
+        if parts is not None:
+            return _by_parts(lcp, parts, t0, opts, dict(
+                check_every=check_every, refactor_tol=refactor_tol, pivot_tol=pivot_tol,
+                seed=seed, artificial_leaves_on_tie=artificial_leaves_on_tie,
+                blas_threads=blas_threads, mixed=mixed, crash_start=crash_start,
+                ray_restarts=ray_restarts))
     sc, B, status, it, msg, extras = _attempts(lcp, basis, factor, d, scale, mixed,
                                                crash_start, opts, int(ray_restarts))
     return _result(lcp, sc, B, status, it, msg, extras, t0)
+
+
+_SPLIT_FROM = 200  # n from which independent sub-problems are solved one by one
+_SPLIT_GAIN = 0.9  # … when the largest is at most this fraction of n
+
+
+def _parts(lcp: LCP):
+    """The index sets of the independent sub-problems (:func:`lcpfric.scaling.
+    lcp_components`), when solving them one by one pays: a pivot costs O(p²) in the size of
+    the system it is made in."""
+    if lcp.n < _SPLIT_FROM:
+        return None
+    count, label = lcp.components
+    if count < 2 or np.bincount(label).max() > _SPLIT_GAIN * lcp.n:
+        return None
+    order = np.argsort(label, kind="stable")
+    return np.split(order, np.flatnonzero(np.diff(label[order])) + 1)
+
+
+def _sub_blocks(lcp: LCP, I: np.ndarray):
+    """The layout of eq. (43) restricted to the indices ``I`` (sorted), when they hold
+    whole nodes and whole pairs of rigid-body unknowns; None otherwise."""
+    b = lcp.blocks
+    if b is None:
+        return None
+    parts = [I[(I >= s.start) & (I < s.stop)] - s.start for s in map(b.slice, range(5))]
+    if not (np.array_equal(parts[0], parts[1]) and np.array_equal(parts[0], parts[2])
+            and np.array_equal(parts[3], parts[4])):
+        return None
+    return Blocks(parts[0].size, parts[3].size) if parts[0].size else None
+
+
+def _by_parts(lcp: LCP, parts, t0, opts, options):
+    """Each independent sub-problem solved on its own (cold, or from a crash basis), the
+    answers put together; the first part that fails gives the status."""
+    eq = lcp.equilibration
+    n = lcp.n
+    w = np.zeros(n)
+    basis = np.zeros(n, dtype=bool)
+    status, msg, it = Status.SOLVED, "", 0
+    counts: dict[str, int] = {}
+    for j, I in enumerate(parts):
+        left = opts["deadline"] - time.perf_counter()
+        if left <= 0:
+            status = status if status is not Status.SOLVED else Status.TIME_LIMIT
+            msg = msg or f"time limit reached after {j} of {len(parts)} independent parts"
+            break
+        sub = LCP(lcp.M[np.ix_(I, I)], lcp.r[I], blocks=_sub_blocks(lcp, I))
+        sub._shared["equilibration"] = eq.restricted(I)  # the same scales, not a new fit
+        res = solve(sub, tol=opts["tol"], max_iter=opts["cap_iter"], time_limit=left,
+                    **options)
+        w[I] = res.w
+        if res.basis is not None:
+            basis[I] = res.basis
+        it += int(res.iterations)
+        counts[res.status.value] = counts.get(res.status.value, 0) + 1
+        if res.status is not Status.SOLVED and status is Status.SOLVED:
+            status, msg = res.status, f"independent part {j} (n = {I.size}): {res.message}"
+    extras = {"warm_start": False, "reused_factor": False, "parts": len(parts),
+              "largest_part": int(max(I.size for I in parts)), "part_status": counts}
+    solved = status is Status.SOLVED
+    return BackendResult(w=w, status=status, z=None, iterations=it,
+                         solve_time=time.perf_counter() - t0,
+                         basis=basis if solved else None, extras=extras, message=msg)
 
 
 def _systems(lcp: LCP, basis, factor, scale: bool, mixed: bool, use_crash: bool, extras,
