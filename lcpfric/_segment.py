@@ -7,7 +7,7 @@ import numpy as np
 
 from .basis import BasisFactor
 from .path import Event, EventKind
-from .rate import active_set, rate_solutions
+from .rate import active_set, rate_solutions, zero_tolerance
 from .sensitivity import (
     _NODE_BASIS,
     NodeStatus,
@@ -38,25 +38,28 @@ def _zero_point(problem, state):
     return np.maximum(w, 0.0), np.maximum(z, 0.0)
 
 
-def _start_on(lcp0, basis, g, w0, z0, length, tol, factor=None):
+def _start_on(lcp0, basis, g, w0, z0, length, tol, factor=None, scales=None):
     """``(x0, dx, mask, h_event, index)`` when ``basis`` holds at the state and stays
     feasible for a positive increment; None otherwise. Raises SingularBasis.
 
     The state solves the increment LCP at zero increment (``z0 = M w0 + r0``, to its
     certificate), so a basis holds there exactly when every non-basic member is zero in the
-    state (within ``max(1e-8, 100 tol)`` relative: the state is only as exact as the solve
-    that made it); its basic values ``x₀ = C⁻¹r₀`` are then the state's own."""
+    state (within ``max(1e-8, 100 tol)`` of the problem's scales, :func:`zero_tolerance`: the
+    state is only as exact as the solve that made it); its basic values ``x₀ = C⁻¹r₀`` are
+    then the state's own."""
     x0 = np.where(basis, w0, z0)
-    scale = max(1.0, x0.max()) * max(1e-8, 100 * tol)
-    if np.where(basis, z0, w0).max() > scale:
+    aw, az = zero_tolerance(lcp0, max(1e-8, 100 * tol), scales)
+    if np.any(np.where(basis, z0 > az, w0 > aw)):
         return None  # a value the basis calls zero is not: not the state we are at
     if isinstance(factor, BasisFactor) and factor.M is lcp0.M:
         dx = factor.with_basis(basis).direction(g)
     else:
         (dx,) = basic_values(lcp0, basis, g, factor=factor)
     mask = signed_mask(lcp0, basis)
-    h_ev, idx = ratio_test(x0, dx, mask)
-    if idx is not None and (x0[idx] <= _ZERO * max(1.0, x0.max())
+    eq = lcp0.equilibration
+    h_ev, idx = ratio_test(x0, dx, mask, unit=np.where(basis, eq.dw, eq.dz))
+    zw, zz = zero_tolerance(lcp0, _ZERO, scales)
+    if idx is not None and (x0[idx] <= (zw[idx] if basis[idx] else zz[idx])
                             or h_ev <= 1e-12 * length):
         # the blocking value is zero already (to the rate problem's tolerance: what is left
         # is round-off): feasible at zero but not beyond, the wrong directional basis
@@ -67,7 +70,7 @@ def _start_on(lcp0, basis, g, w0, z0, length, tol, factor=None):
 def _rate_breakdown(lcp0, sols, w0, z0, atol):
     """A JUMP or BRANCHING event from the rate problem's solutions, or None."""
     k = lcp0.blocks.k
-    deg = (w0 <= atol) & (z0 <= atol)
+    deg = (w0 <= atol[0]) & (z0 <= atol[1])
     deg_nodes = tuple(sorted({int(i % k) for i in np.flatnonzero(deg[:3 * k])}))
     if len(sols) == 0:
         return Event(EventKind.JUMP, deg_nodes,
@@ -124,7 +127,8 @@ def _predicted(run, lcp0, guesses, sols, g, w0, z0, length):
     for basis, source in cands:
         try:
             F = run.factor_for(lcp0, basis)
-            start = _start_on(lcp0, basis, g, w0, z0, length, run.tol, factor=F)
+            start = _start_on(lcp0, basis, g, w0, z0, length, run.tol, factor=F,
+                             scales=run.step_scales)
         except SingularBasis:
             continue
         if start is not None:
@@ -142,12 +146,12 @@ def _trial(run, state, lam, sgn, g, lcp0, w0, z0, sols, h_try, length, min_inc,
         lcp_t = run.lcp(state, lam + sgn * h_try)
         sol = run.solve(lcp_t, lam + sgn * h_try)
         basis = sol.basis if sol.basis is not None else active_set(
-            lcp_t, sol.w, sol.z, g).basis
+            lcp_t, sol.w, sol.z, g, scales=run.scales(lcp_t, sol.w)).basis
         own = sol.factor if getattr(sol.factor, "basis", None) is not None and \
             np.array_equal(sol.factor.basis, basis) else None
         try:
             start = _start_on(lcp0, basis, g, w0, z0, length, tol,
-                              factor=own or run.factor_for(lcp0, basis))
+                              factor=own or run.factor_for(lcp0, basis), scales=run.step_scales)
         except SingularBasis as exc:
             start, singular = None, exc
         else:
@@ -157,7 +161,8 @@ def _trial(run, state, lam, sgn, g, lcp0, w0, z0, sols, h_try, length, min_inc,
         if sols is not None and len(sols) >= 1:  # the directional basis of step 1
             try:
                 start = _start_on(lcp0, sols[0].basis, g, w0, z0, length, tol,
-                                  factor=run.factor_for(lcp0, sols[0].basis))
+                                  factor=run.factor_for(lcp0, sols[0].basis),
+                                  scales=run.step_scales)
             except SingularBasis:
                 start = None
             if start is not None:  # the trial was beyond an event: do not offer it again
@@ -183,12 +188,14 @@ def sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
     g = sgn * run.g
     lam, h_prev, length = a, h0, abs(b - a)
     guesses = _at_reversal(run.basis, k) if run.predict else []
-    while abs(b - lam) > 1e-14 * max(1.0, abs(b)):
+    span = max(abs(a), abs(b), length)  # λ's own scale in this segment
+    while abs(b - lam) > 1e-14 * span:
         h_rem = abs(b - lam)
         lcp0 = run.lcp(state, lam)
         w0, z0 = _zero_point(problem, state)
-        atol0 = _ZERO * max(1.0, w0.max(), z0.max())
-        sols = rate_solutions(lcp0, w0, z0, g, tol=_ZERO, factor=run.factor)
+        scales = run.step_scales = run.scales(lcp0, w0)  # this step's zero tests
+        atol0 = zero_tolerance(lcp0, _ZERO, scales)
+        sols = rate_solutions(lcp0, w0, z0, g, tol=_ZERO, factor=run.factor, scales=scales)
         breakdown = None if sols is None else _rate_breakdown(lcp0, sols, w0, z0, atol0)
         rate = -1 if sols is None else len(sols)
         if breakdown is not None and on_breakdown == "stop":
@@ -201,7 +208,7 @@ def sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
             sol = run.solve(lcp1, lam1)
             start = (state.P, state.S_T)
             state = problem.advance(state, sol, lam1)
-            end = abs(b - lam1) <= 1e-14 * max(1.0, abs(b))
+            end = abs(b - lam1) <= 1e-14 * span
             run.record(seg, lam1, sgn * h, Event(
                 EventKind.SEGMENT_END if end else EventKind.INCREMENT),
                 sol.basis if sol.basis is not None else np.zeros(lcp1.n, bool),
@@ -237,9 +244,8 @@ def sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
         lam1 = b if end else lam + sgn * h
         h = abs(lam1 - lam)
         lcp1 = lcp0.with_rhs(lcp0.r + h * g)  # = run.lcp(state, lam1): r is linear in λ
-        atol = _ZERO * max(1.0, np.abs(x0).max())
-        w1, z1 = canonical_point(lcp1, basis, x0 + h * dx, atol=atol)
-        if not lcp1.residuals(w1, z1).passes(tol):
+        w1, z1 = canonical_point(lcp1, basis, x0 + h * dx, atol=atol0)
+        if not lcp1.passes(w1, z1, tol):
             s1 = run.solve(lcp1, lam1)
             w1, z1 = s1.w, s1.z
         status = step_status(lcp0, basis, x0, dx, h)

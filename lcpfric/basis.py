@@ -15,6 +15,13 @@ ill-conditioned (``rcond(S) < 1e-10``, where the update would lose accuracy) the
 refactorized from scratch (an LU of its block ``M[X, X]`` of basic ``w`` only: the other
 columns are unit vectors), and a basis whose own LU has a pivot below ``1e-13`` of the
 largest raises :class:`~lcpfric.sensitivity.SingularBasis` naming the dependent pair.
+
+Units. Every factorization, pivot test and condition estimate is made on the equilibrated
+matrix ``M̃ = D_z⁻¹ M D_w`` of :mod:`lcpfric.scaling`: the basis matrix ``C`` of ``M`` and
+``C̃`` of ``M̃`` are related by ``C̃ = D_z⁻¹ C D_x`` (``D_x`` is ``d_w`` on the columns of basic
+``w``, ``d_z`` on those of basic ``z``), so ``C⁻¹ v = D_x C̃⁻¹ (D_z⁻¹ v)``. The thresholds above
+then mean the same in any units; in physical units a pivot of ``M[X, X]`` mixes
+flexibilities, the friction cone's numbers and the rigid-body maps.
 """
 
 from __future__ import annotations
@@ -44,21 +51,23 @@ class SingularBasis(ArithmeticError):
 
 
 class _Base:
-    """One LU of ``C₀`` and the cache of ``C₀⁻¹ Δ_j``, ``Δ_j`` the change of column ``j`` when
-    its pair is exchanged (``±(e_j + M[:, j])``).
+    """One LU of ``C̃₀`` and the cache of ``C̃₀⁻¹ Δ̃_j``, ``Δ̃_j`` the change of column ``j``
+    when its pair is exchanged (``±(e_j + M̃[:, j])``); all in the scaled units.
 
-    ``C₀`` has unit columns where ``z`` is basic, so only its principal block is factorized:
-    with ``X`` the basic ``w`` and ``Z`` the basic ``z``, ``C₀ x = v`` is
-    ``−M[X, X] x_X = v_X`` and ``x_Z = v_Z + M[Z, X] x_X`` (an LU of ``|X|³`` instead of
-    ``n³``; ``det C₀ = ±det M[X, X]``)."""
+    ``C̃₀`` has unit columns where ``z`` is basic, so only its principal block is factorized:
+    with ``X`` the basic ``w`` and ``Z`` the basic ``z``, ``C̃₀ x = v`` is
+    ``−M̃[X, X] x_X = v_X`` and ``x_Z = v_Z + M̃[Z, X] x_X`` (an LU of ``|X|³`` instead of
+    ``n³``; ``det C̃₀ = ±det M̃[X, X]``)."""
 
     def __init__(self, lcp, basis: np.ndarray):
         self.lcp, self.M, self.basis = lcp, lcp.M, basis
+        eq = lcp.equilibration
+        self.dz, self.dw = eq.dz, eq.dw
         self.X, self.Z = np.flatnonzero(basis), np.flatnonzero(~basis)
-        self.MZX = lcp.M[np.ix_(self.Z, self.X)]
+        self.MZX = self._scaled(self.Z, self.X)
         self.lu = None
         if self.X.size:
-            K = -lcp.M[np.ix_(self.X, self.X)]
+            K = -self._scaled(self.X, self.X)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", sla.LinAlgWarning)  # checked below
                 self.lu = sla.lu_factor(K, check_finite=False)
@@ -72,6 +81,10 @@ class _Base:
         self.U = np.empty((lcp.n, 0), order="F")
         self.used = 0
         self._g = None
+
+    def _scaled(self, rows, cols) -> np.ndarray:
+        """``M̃[rows, cols]``."""
+        return self.M[np.ix_(rows, cols)] * (self.dw[cols][None, :] / self.dz[rows][:, None])
 
     def solve(self, V: np.ndarray) -> np.ndarray:
         out = np.empty(V.shape, order="F")
@@ -91,9 +104,11 @@ class _Base:
         return out
 
     def direction(self, g: np.ndarray) -> np.ndarray:
-        """``C₀⁻¹ g``, memoized: a path solves for the same load direction at every step."""
+        """``C̃₀⁻¹ (D_z⁻¹ g)`` for a physical ``g``, memoized: a path solves for the same load
+        direction at every step."""
         if self._g is None or not (g is self._g[0] or np.array_equal(g, self._g[0])):
-            self._g = (np.array(g, dtype=float), self.solve(np.asarray(g, dtype=float)))
+            g = np.array(g, dtype=float)
+            self._g = (g, self.solve(g / self.dz))
         return self._g[1]
 
     def images(self, J: np.ndarray) -> np.ndarray:
@@ -105,7 +120,7 @@ class _Base:
                 U = np.empty((self.lcp.n, max(need, 2 * self.U.shape[1], 16)), order="F")
                 U[:, :self.used] = self.U[:, :self.used]
                 self.U = U
-            D = self.M[:, new].copy()
+            D = self.M[:, new] * (self.dw[new][None, :] / self.dz[:, None])
             D[new, np.arange(new.size)] += 1.0
             D[:, ~self.basis[new]] *= -1.0  # z_j basic in C₀: its column e_j becomes −M[:, j]
             self.U[:, self.used:need] = self.solve(D)
@@ -120,7 +135,9 @@ class BasisFactor:
     ``BasisFactor(lcp, basis)`` factorizes; :meth:`with_basis` gives the factor of another
     basis of the same ``M``, by update when it is near, and :meth:`solve` applies ``C⁻¹``.
     The attributes ``M`` and ``basis`` let :func:`~lcpfric.sensitivity.basic_values`
-    recognise which system it factorizes.
+    recognise which system it factorizes. :meth:`scaled_direction` and :meth:`toggled`
+    work in the scaled units (``x̃ = x / unit``, :meth:`unit`), where values of different
+    physical kinds can be compared.
     """
 
     def __init__(self, lcp, basis, *, max_rank: int | None = None, _base: _Base | None = None):
@@ -169,33 +186,42 @@ class BasisFactor:
                                         "ill-conditioned)") from None
         return BasisFactor(self.lcp, basis, max_rank=self.max_rank)
 
+    def unit(self, basis=None) -> np.ndarray:
+        """``D_x``: the scale of each basic value of ``basis`` (default this one's): ``d_w``
+        where ``w`` is basic, ``d_z`` where ``z`` is."""
+        b = self.basis if basis is None else np.asarray(basis, dtype=bool)
+        return np.where(b, self._base.dw, self._base.dz)
+
     def solve(self, v) -> np.ndarray:
         """``C⁻¹ v`` for a vector or a matrix of columns."""
-        return self.from_base(self.base_solve(v))
+        v = np.asarray(v, dtype=float)
+        dz = self._base.dz if v.ndim == 1 else self._base.dz[:, None]
+        x = self._from_base(self._base.solve(v / dz))
+        return x * (self.unit() if v.ndim == 1 else self.unit()[:, None])
 
     def direction(self, g) -> np.ndarray:
-        """``C⁻¹ g`` for a load direction ``g``: as :meth:`solve`, with ``C₀⁻¹ g`` memoized
+        """``C⁻¹ g`` for a load direction ``g``: as :meth:`solve`, with ``C̃₀⁻¹ g̃`` memoized
         in the base (an O(n) check instead of an O(n²) solve at every step of a path)."""
-        return self.from_base(self._base.direction(g))
+        return self.scaled_direction(g) * self.unit()
 
-    def base_solve(self, v) -> np.ndarray:
-        """``C₀⁻¹ v`` for the factorized base (shared by every update of it): with
-        :meth:`from_base`, many nearby bases are solved for one ``v`` at one LU solve."""
-        return self._base.solve(np.asarray(v, dtype=float))
+    def scaled_direction(self, g) -> np.ndarray:
+        """``C̃⁻¹ D_z⁻¹ g``: :meth:`direction` in the scaled units (``÷ unit()``)."""
+        return self._from_base(self._base.direction(g))
 
-    def from_base(self, xb) -> np.ndarray:
-        """``C⁻¹ v`` from ``xb = C₀⁻¹ v`` (:meth:`base_solve` of any factor of this base)."""
+    def _from_base(self, xb) -> np.ndarray:
+        """``C̃⁻¹ ṽ`` from ``xb = C̃₀⁻¹ ṽ``."""
         if self._S is None:
             return xb
         return xb - self._Y @ dgetrs(self._S[0], self._S[1], xb[self.J])[0]
 
     def toggled(self, J) -> np.ndarray:
-        """``C⁻¹ (C' − C)[:, J]``, ``C'`` this basis with the pairs ``J`` exchanged (``w_j``
-        for ``z_j`` or back): with it, ``C'⁻¹ v = x − T S⁻¹ x[J]``, ``T`` this array, ``S =
-        I + T[J, :]``, for any subset of ``J`` (a rate problem's combinations)."""
+        """``T = C̃⁻¹ (C̃' − C̃)[:, J]`` in the scaled units, ``C̃'`` this basis with the pairs
+        ``J`` exchanged (``w_j`` for ``z_j`` or back): with it, ``x̃' = x̃ − T S⁻¹ x̃[J]``,
+        ``S = I + T[J, :]``, for any subset of ``J`` (a rate problem's combinations), and
+        ``C'⁻¹ v = unit(basis') x̃'`` for ``x̃ = C̃⁻¹ D_z⁻¹ v``."""
         J = np.asarray(J, dtype=np.int64)
         sign = np.where(self.basis[J] == self._base.basis[J], 1.0, -1.0)  # back, not forth
-        return self.from_base(self._base.images(J)) * sign
+        return self._from_base(self._base.images(J)) * sign
 
 
 class _Refactor(Exception):

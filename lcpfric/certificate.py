@@ -9,8 +9,14 @@ absolute terms. Two scales, both of which change with the units exactly as ``z``
 do:
 
 * the **problem's scales** ``s_z = σ d_z`` of each row and ``s_w = σ d_w`` of each column:
-  ``d_z``, ``d_w`` the covariant equilibration of ``M`` and ``σ`` the size of ``r`` in its
-  units, per connected component of ``M`` (:mod:`lcpfric.scaling`);
+  ``d_z``, ``d_w`` the covariant equilibration of ``M`` (:mod:`lcpfric.scaling`) and ``σ``,
+  per connected component of ``M``, the size of the claimed solution ``max |w_j| / d_w,j``
+  in those units, kept between ``10⁻⁴`` and 1 times the size of the data
+  ``max |r_i| / d_z,i``. A solution is often much smaller than the data suggest (a row of
+  many terms, such as the equilibrium of a body on k nodes, carries k forces: 25 times on
+  Example 1); a claimed solution can make the scale smaller than the data's, never larger,
+  and not by more than ``10⁴`` (below that its size is taken for the round-off of a zero
+  solution, whose entries would otherwise be judged against themselves);
 * the **row's own terms** ``T_i = Σ_j |M_ij| |w_j| + |r_i|`` (Oettli & Prager): a value of
   ``z_i`` below ``tol·T_i`` is what perturbing every entry of row ``i`` of ``M`` and ``r`` by
   a relative ``tol`` can produce, so it is zero as far as the data can tell.
@@ -52,7 +58,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Residuals", "ContactResiduals", "Scales", "residuals", "passes"]
+__all__ = ["Residuals", "ContactResiduals", "Scales", "problem_scales", "residuals", "passes"]
+
+_SOLUTION_BELOW_DATA = 1e-4  # how much smaller than the data's a solution's scale may be
 
 
 @dataclass(frozen=True)
@@ -62,6 +70,18 @@ class Scales:
 
     z_floor: np.ndarray
     w_floor: np.ndarray
+
+
+def problem_scales(eq, r: np.ndarray, w: np.ndarray | None = None,
+                   level: np.ndarray | None = None) -> Scales:
+    """The problem's scales for the data ``r`` and the claimed solution ``w`` (module
+    docstring); ``level`` replaces the data's level (:func:`lcpfric.scaling.rhs_level`)."""
+    from .scaling import rhs_level, solution_level
+
+    lvl = rhs_level(eq, r) if level is None else level
+    if w is not None:
+        lvl = np.clip(solution_level(eq, w), _SOLUTION_BELOW_DATA * lvl, lvl)
+    return Scales(lvl[eq.row_comp] * eq.dz, lvl[eq.col_comp] * eq.dw)
 
 
 @dataclass(frozen=True)
@@ -179,16 +199,18 @@ def _measures(w, z, zc, Z, scales: Scales, effect, above: float = 0.0):
     return w_neg, z_neg, comp, cons
 
 
-def residuals(M: np.ndarray, r: np.ndarray, scales: Scales, w: np.ndarray, z=None,
+def residuals(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z=None,
               contact=None) -> Residuals:
-    """All the residuals of ``(w, z)`` (``z = M w + r`` when None); ``contact`` a function
-    ``(w, z) -> ContactResiduals`` for a contact problem."""
+    """All the residuals of ``(w, z)`` (``z = M w + r`` when None) with the equilibration
+    ``eq`` of ``M``; ``contact`` a function ``(w, z) -> ContactResiduals`` for a contact
+    problem."""
     Mw = M @ w
     zc = Mw + r
     z = zc if z is None else z
     if not (np.all(np.isfinite(w)) and np.all(np.isfinite(z))):
         inf = float("inf")
         return Residuals(inf, inf, -inf, -inf, inf, inf, inf, inf, inf)
+    scales = problem_scales(eq, r, w)
     absM = np.abs(M)
     Z = np.maximum(scales.z_floor, absM @ np.abs(w) + np.abs(r))
     meas = _measures(w, z, zc, Z, scales, lambda J: _effect(absM[:, J], w[J], Z))
@@ -203,7 +225,7 @@ def residuals(M: np.ndarray, r: np.ndarray, scales: Scales, w: np.ndarray, z=Non
     )
 
 
-def passes(M: np.ndarray, r: np.ndarray, scales: Scales, w: np.ndarray, z, tol: float,
+def passes(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z, tol: float,
            contact=None) -> bool:
     """``residuals(...).passes(tol)``, decided with one product with ``M`` where it can be.
 
@@ -214,6 +236,7 @@ def passes(M: np.ndarray, r: np.ndarray, scales: Scales, w: np.ndarray, z, tol: 
     z = zc if z is None else z
     if not (np.all(np.isfinite(w)) and np.all(np.isfinite(z))):
         return False
+    scales = problem_scales(eq, r, w)
     Zlo = np.maximum(scales.z_floor, np.abs(zc - r) + np.abs(r))
     bound = _measures(w, z, zc, Zlo, scales,
                       lambda J: _effect(np.abs(M[:, J]), w[J], Zlo), above=tol)

@@ -12,9 +12,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import certificate
-from .certificate import Residuals, Scales
+from .certificate import Residuals, Scales, problem_scales
 from .errors import InputError
-from .scaling import Equilibration, equilibrate, lcp_components, rhs_level
+from .scaling import Equilibration, equilibrate, lcp_components
 
 __all__ = ["LCP", "Blocks", "Residuals", "as_matrix", "as_vector"]
 
@@ -180,16 +180,11 @@ class LCP:
             comp = self._shared["components"] = lcp_components(self.equilibration)
         return comp
 
-    @property
-    def scales(self) -> Scales:
-        """This problem's scales of ``z`` and ``w`` (:mod:`lcpfric.certificate`)."""
-        sc = self.__dict__.get("_scales")
-        if sc is None:
-            eq = self.equilibration
-            lvl = rhs_level(eq, self.r)
-            sc = Scales(lvl[eq.row_comp] * eq.dz, lvl[eq.col_comp] * eq.dw)
-            object.__setattr__(self, "_scales", sc)
-        return sc
+    def scales(self, w=None) -> Scales:
+        """This problem's scales of ``z`` and ``w`` for the data ``r`` and, if given, a
+        claimed solution ``w`` (:mod:`lcpfric.certificate`)."""
+        return problem_scales(self.equilibration, self.r,
+                              None if w is None else np.asarray(w, dtype=float))
 
     def _wz(self, w, z):
         w = np.asarray(w, dtype=float)
@@ -210,13 +205,14 @@ class LCP:
         """Residuals of ``w`` (and ``z``; by default ``z = M w + r``), as defined in
         :mod:`lcpfric.certificate`."""
         w, z = self._wz(w, z)
-        return certificate.residuals(self.M, self.r, self.scales, w, z, self._contact())
+        return certificate.residuals(self.M, self.r, self.equilibration, w, z, self._contact())
 
     def passes(self, w, z=None, tol: float = 1e-10) -> bool:
         """``residuals(w, z).passes(tol)``, decided with one product with ``M`` where the
         answer is clear (:func:`lcpfric.certificate.passes`)."""
         w, z = self._wz(w, z)
-        return certificate.passes(self.M, self.r, self.scales, w, z, tol, self._contact())
+        return certificate.passes(self.M, self.r, self.equilibration, w, z, tol,
+                                  self._contact())
 
     def basis_matrix(self, basis) -> np.ndarray:
         """The basis matrix ``C`` of a complementary basis (``basis[i]``: ``w_i`` is basic).

@@ -23,7 +23,7 @@ from scipy.linalg.lapack import dgecon, dgetrf
 from .basis import BasisFactor, SingularBasis
 from .sensitivity import _NODE_BASIS, NodeStatus, _blocks, physical_rates, signed_mask
 
-__all__ = ["RateSolution", "rate_solutions", "ActiveSet", "active_set"]
+__all__ = ["RateSolution", "rate_solutions", "ActiveSet", "active_set", "zero_tolerance"]
 
 _ORDER = (NodeStatus.OPEN, NodeStatus.STICK, NodeStatus.SLIP_PLUS, NodeStatus.SLIP_MINUS)
 _BITS = np.array([_NODE_BASIS[s] for s in _ORDER])  # (P, T+, D_T− basic) per status
@@ -38,11 +38,22 @@ class RateSolution:
     rates: np.ndarray | None  # physical_rates
 
 
+def zero_tolerance(lcp, tol: float, scales=None) -> tuple[np.ndarray, np.ndarray]:
+    """``(aw, az)``: below ``aw_j`` a ``w_j``, below ``az_i`` a ``z_i`` counts as zero: ``tol``
+    times the problem's scales (:class:`lcpfric.certificate.Scales`; default the LCP's own),
+    so that the rule is the same in any units. A stepper passes the scales of the whole
+    problem: the increment LCP at a state with no force and no gap has none of its own."""
+    sc = lcp.scales() if scales is None else scales
+    return tol * sc.w_floor, tol * sc.z_floor
+
+
 def _allowed(lcp, w, z, atol) -> np.ndarray:
     """``(k, 4)`` booleans: which statuses of :data:`_ORDER` each node admits, given which
-    of its values are (near) zero."""
+    of its values are (near) zero (``atol = (aw, az)``, :func:`zero_tolerance`)."""
     k, _ = _blocks(lcp)
-    pw, pz = (w[:3 * k] > atol).reshape(3, k), (z[:3 * k] > atol).reshape(3, k)
+    aw, az = atol
+    pw = (w[:3 * k] > aw[:3 * k]).reshape(3, k)
+    pz = (z[:3 * k] > az[:3 * k]).reshape(3, k)
     wa, za = w[:k], z[:k]
     both = pw[0] & pz[0]  # not complementary: keep the larger
     can_closed = np.where(both, wa >= za, ~pz[0])
@@ -74,10 +85,11 @@ def _basis_from(lcp, codes, q_sign):
 
 
 def rate_solutions(lcp, w, z, g, *, tol: float = 1e-9, max_combinations: int = 256,
-                   factor=None):
+                   factor=None, scales=None):
     """Every directional solution of the rate problem at ``(w, z)`` for the direction ``g``.
 
-    Nodes whose values leave a choice (degenerate pairs, both members ``≤ tol·scale``) are
+    Nodes whose values leave a choice (degenerate pairs, both members zero to ``tol``
+    relative, :func:`zero_tolerance`) are
     enumerated over their admissible statuses; a combination is a solution when its basis
     is nonsingular and every signed basic value that is zero now has a rate ``≥ −tol·‖dx‖``.
     Returns a list of :class:`RateSolution` with distinct physical rates (several: the path
@@ -85,14 +97,16 @@ def rate_solutions(lcp, w, z, g, *, tol: float = 1e-9, max_combinations: int = 2
     combinations exceeds ``max_combinations``.
 
     ``factor``: a :class:`~lcpfric.basis.BasisFactor` of any basis of ``lcp.M`` near these
-    (e.g. the last step's); each combination is then a low-rank update of it.
+    (e.g. the last step's); each combination is then a low-rank update of it. ``scales``:
+    what ``tol`` is relative to (:func:`zero_tolerance`).
     """
     k, m = _blocks(lcp)
     w, z, g = (np.asarray(a, float) for a in (w, z, g))
-    atol = tol * max(1.0, np.abs(w).max(), np.abs(z).max())
+    atol = aw, az = zero_tolerance(lcp, tol, scales)
     # a quick bound first: a closed node (P > 0, D_n = 0) with a degenerate tangential pair
     # admits stick and a slip at least, so more of them than log2(max_combinations) is too many
-    wk, zk = (w[:3 * k] <= atol).reshape(3, k), (z[:3 * k] <= atol).reshape(3, k)
+    wk = (w[:3 * k] <= aw[:3 * k]).reshape(3, k)
+    zk = (z[:3 * k] <= az[:3 * k]).reshape(3, k)
     two = ~wk[0] & zk[0] & ((wk[1] & zk[1]) | (wk[2] & zk[2]))
     if (1 << int(np.count_nonzero(two))) > max_combinations:
         return None
@@ -116,11 +130,14 @@ def rate_solutions(lcp, w, z, g, *, tol: float = 1e-9, max_combinations: int = 2
     bits3 = _BITS[combos].reshape(len(combos), J3.size)  # each combination's basis on J3
     vary = (bits3 != base[J3]).any(axis=0)
     J, bits = J3[vary], bits3[:, vary]  # only the pairs some combination exchanges
+    eq = lcp.equilibration
     y = T = None
     if F is not None:
-        y, T = F.direction(g), F.toggled(J)
-    zero = (w <= atol) & (z <= atol)
+        y, T = F.scaled_direction(g), F.toggled(J)
+    zero = (w <= aw) & (z <= az)
     A = None  # the capacitance matrices, when the combinations are updates of the base
+    # D: every combination's rates in the scaled units (÷ its basis's unit), where the
+    # sign and distinctness tests compare values of different physical kinds
     if y is None:  # the base itself is singular: one LU per combination
         D = [_fresh_rates(lcp, base, J, b, g) for b in bits]
         ok = np.array([d is not None for d in D])
@@ -137,30 +154,36 @@ def rate_solutions(lcp, w, z, g, *, tol: float = 1e-9, max_combinations: int = 2
     neg = D < -tol * np.maximum(np.abs(D).max(axis=0), 1e-300)
     bad = neg[fixed].any(axis=0) | (neg[J3].T & signed_J & zero[J3]).any(axis=1)
     found: list[RateSolution] = []
+    rate_units = np.concatenate([eq.dw[:2 * k], eq.dz[:2 * k], eq.dw[3 * k:3 * k + m]])
     for c in np.flatnonzero(ok & ~bad):
         if A is not None and not _well_posed(A[c]):
             continue
         basis = base.copy()
         basis[J3] = bits3[c]
-        rates = physical_rates(lcp, basis, D[:, c])
-        scale = max(np.abs(rates).max(), 1e-300)
-        if not any(np.abs(s.rates - rates).max() <= 1e3 * tol * scale for s in found):
-            found.append(RateSolution(basis, D[:, c], rates))
+        dx = D[:, c] * np.where(basis, eq.dw, eq.dz)
+        rates = physical_rates(lcp, basis, dx)
+        rs = rates / rate_units
+        scale = max(np.abs(rs).max(), 1e-300)
+        if not any(np.abs(s.rates / rate_units - rs).max() <= 1e3 * tol * scale
+                   for s in found):
+            found.append(RateSolution(basis, dx, rates))
     return found
 
 
 def _fresh_rates(lcp, base, J, bits, g):
+    """``C̃⁻¹ g̃`` of one combination, by its own LU (scaled units)."""
     basis = base.copy()
     basis[J] = bits
     try:
-        return BasisFactor(lcp, basis).solve(g)
+        return BasisFactor(lcp, basis).scaled_direction(g)
     except SingularBasis:
         return None
 
 
 def _combo_rates(y, T, J, toggled):
-    """``C⁻¹ g`` on every combination at once (columns of ``D``), from ``y = C_base⁻¹ g``
-    and ``T`` (:meth:`BasisFactor.toggled`), ``toggled[c]`` the pairs of ``J`` combination
+    """``C̃⁻¹ g̃`` on every combination at once (columns of ``D``, scaled units), from
+    ``y = C̃_base⁻¹ g̃`` and ``T`` (:meth:`BasisFactor.toggled`), ``toggled[c]`` the pairs of
+    ``J`` combination
     ``c`` exchanges: the Woodbury formula, all capacitance systems in one batch. ``ok[c]``
     False where the batch solve found the basis exactly singular; ``A[c]`` the capacitance
     matrix ``I + T[J_s, s]`` of the exchanged subset ``s``, padded to ``|J|`` by identity
@@ -194,30 +217,31 @@ class ActiveSet:
     """A complementary basis identified from a solution, with what was ambiguous."""
 
     basis: np.ndarray
-    degenerate: np.ndarray  # pairs with both members ≤ atol
-    atol: float
+    degenerate: np.ndarray  # pairs with both members zero (:func:`zero_tolerance`)
+    tol: float
     branches: int  # rate-problem solutions found among the degenerate choices (−1: skipped)
 
 
-def active_set(lcp, w, z, g=None, *, tol: float = 1e-9) -> ActiveSet:
+def active_set(lcp, w, z, g=None, *, tol: float = 1e-9, scales=None) -> ActiveSet:
     """The basis of a solution known only by its values (QP backends).
 
     Clear pairs are decided by the larger member; the statuses of nodes with degenerate
-    pairs (both members ``≤ tol·max(1, ‖w‖∞, ‖z‖∞)``) are decided by the rate problem in the
-    direction ``g`` (:func:`rate_solutions`), never by thresholds alone; without ``g``, or
+    pairs (both members zero to ``tol``, :func:`zero_tolerance`) are decided by the rate
+    problem in the direction ``g`` (:func:`rate_solutions`), never by thresholds alone;
+    without ``g``, or
     when the rate problem has no unique answer, the first admissible status is taken.
     """
     k, m = _blocks(lcp)
     w, z = np.asarray(w, float), np.asarray(z, float)
-    atol = tol * max(1.0, np.abs(w).max(), np.abs(z).max())
-    deg = (w <= atol) & (z <= atol)
+    atol = aw, az = zero_tolerance(lcp, tol, scales)
+    deg = (w <= aw) & (z <= az)
     branches = -1
     if g is not None:
-        sols = rate_solutions(lcp, w, z, g, tol=tol)
+        sols = rate_solutions(lcp, w, z, g, tol=tol, scales=scales)
         if sols is not None:
             branches = len(sols)
             if sols:
-                return ActiveSet(sols[0].basis, deg, atol, branches)
+                return ActiveSet(sols[0].basis, deg, tol, branches)
     first = np.argmax(_allowed(lcp, w, z, atol), axis=1)
     q_sign = w[3 * k:3 * k + m] - w[3 * k + m:] if m else np.zeros(0)
-    return ActiveSet(_basis_from(lcp, first, q_sign), deg, atol, branches)
+    return ActiveSet(_basis_from(lcp, first, q_sign), deg, tol, branches)

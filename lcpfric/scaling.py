@@ -27,11 +27,11 @@ Method. :func:`equilibrate` returns ``d_z`` (row scales, in the units of ``z``) 
 The scales are not rounded to powers of 2 (that would make them jump with the units); the
 scaled matrix carries one rounding per entry.
 
-:func:`rhs_level` fixes the gauge from the data: ``σ_c = max |r_i| / d_z,i`` over the rows of
-component ``c``, the size of the right-hand side in the scaled units; ``σ·d_z`` and ``σ·d_w``
-are then the scales of ``z`` and ``w`` *of this problem*, the same for every choice of units
-and the same whatever gauge the fit took. (A component whose rows all have ``r_i = 0`` has
-``σ_c = 0``: nothing sets its scale, and only exact zeros are negligible there.)
+:func:`rhs_level` measures the data in these units, ``max |r_i| / d_z,i`` over the rows of
+a component, and :func:`solution_level` a solution, ``max |w_j| / d_w,j`` over its columns;
+either fixes the gauge, so that ``σ d_z`` and ``σ d_w`` are scales of ``z`` and ``w`` *of this
+problem*, the same for every choice of units and whatever gauge the fit took
+(:mod:`lcpfric.certificate` says which ``σ`` it takes).
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ import scipy.sparse as sp
 import scipy.sparse.csgraph as csgraph
 import scipy.sparse.linalg as spla
 
-__all__ = ["Equilibration", "equilibrate", "rhs_level", "lcp_components"]
+__all__ = ["Equilibration", "equilibrate", "rhs_level", "solution_level", "lcp_components"]
 
 _CG_RTOL = 1e-12  # relative residual of the Curtis–Reid normal equations
 _CG_MAXITER = 200  # measured: 13–20 iterations on friction LCPs of n = 60 … 6000
@@ -215,8 +215,19 @@ def equilibrate(M) -> Equilibration:
     return Equilibration(np.exp2(rho), np.exp2(gam), row_comp, col_comp, n_comp, its)
 
 
+def solution_level(eq: Equilibration, w: np.ndarray) -> np.ndarray:
+    """The size of ``w`` per component: the largest ``|w_j| / d_w,j`` over its columns."""
+    if eq.n_comp == 1:
+        return np.array([float(np.max(np.abs(w) / eq.dw))])
+    lvl = np.zeros(eq.n_comp)
+    np.maximum.at(lvl, eq.col_comp, np.abs(w) / eq.dw)
+    return lvl
+
+
 def rhs_level(eq: Equilibration, r: np.ndarray) -> np.ndarray:
     """``σ`` per component: the largest ``|r_i| / d_z,i`` over its rows (0 where none)."""
+    if eq.n_comp == 1:
+        return np.array([float(np.max(np.abs(r) / eq.dz))])
     lvl = np.zeros(eq.n_comp)
     np.maximum.at(lvl, eq.row_comp, np.abs(r) / eq.dz)
     return lvl

@@ -133,7 +133,7 @@ def node_status(lcp, w, z, *, tol: float = 1e-8, start=None, load_step: float = 
     if cert_tol is not None:  # what the certificate cannot tell from zero in the D_T+ rows
         rows = slice(k, 2 * k)
         terms = np.abs(lcp.M[rows]) @ np.abs(w) + np.abs(lcp.r[rows])
-        d_tol = np.maximum(d_tol, cert_tol * np.maximum(lcp.scales.z_floor[rows], terms))
+        d_tol = np.maximum(d_tol, cert_tol * np.maximum(lcp.scales(w).z_floor[rows], terms))
     return _classify(w[:k], DT, tol * f, d_tol)
 
 
@@ -207,16 +207,19 @@ def basic_values(lcp, basis, *rhs, factor=None) -> tuple[np.ndarray, ...]:
     return tuple(BasisFactor(lcp, basis).solve(np.column_stack(rhs)).T)
 
 
-def ratio_test(x0, dx, mask, *, rtol: float = 1e-12) -> tuple[float, int | None]:
+def ratio_test(x0, dx, mask, *, rtol: float = 1e-12, unit=None) -> tuple[float, int | None]:
     """The next event: the smallest ``h > 0`` at which a signed basic value reaches zero.
 
-    ``h = min over i in mask with dx_i < 0 of max(x0_i, 0) / (−dx_i)`` (FORMULATION.md §5;
-    the paper's cases (59), (61), (64)–(65)). Rates with ``|dx_i| ≤ rtol·‖dx‖∞`` count as
-    zero. Returns ``(inf, None)`` when no value decreases.
+    ``h = min over i in mask with dx_i < 0 of max(x0_i, 0) / (−dx_i)`` (the paper's cases
+    (59), (61), (64)–(65)). Rates with ``|dx_i| / unit_i ≤ rtol · max |dx / unit|`` count as
+    zero (``unit``: each basic value's scale, :meth:`BasisFactor.unit`, so that forces and
+    displacements are compared in the same terms; default 1). Returns ``(inf, None)`` when
+    no value decreases.
     """
     x0, dx = np.asarray(x0, float), np.asarray(dx, float)
-    cut = rtol * max(np.abs(dx).max(), 1e-300)
-    cand = np.flatnonzero(np.asarray(mask, bool) & (dx < -cut))
+    rel = dx if unit is None else dx / unit
+    cut = rtol * max(np.abs(rel).max(), 1e-300)
+    cand = np.flatnonzero(np.asarray(mask, bool) & (rel < -cut))
     if cand.size == 0:
         return float("inf"), None
     h = np.maximum(x0[cand], 0.0) / -dx[cand]
@@ -224,10 +227,11 @@ def ratio_test(x0, dx, mask, *, rtol: float = 1e-12) -> tuple[float, int | None]
     return float(h[j]), int(cand[j])
 
 
-def canonical_point(lcp, basis, x, *, atol: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def canonical_point(lcp, basis, x, *, atol=0.0) -> tuple[np.ndarray, np.ndarray]:
     """``(w, z)`` from basic values, with the structural pairs written canonically
     (``D_T± = max(±D_T, 0)``, ``T± = 0`` at open nodes; ``q± = max(±q, 0)``, ``V± = 0``) and
-    signed values in ``[−atol, 0)`` set to zero."""
+    signed values in ``[−atol, 0)`` set to zero (``atol``: a number, or ``(aw, az)``: one per
+    entry of ``w`` and of ``z``)."""
     k, m = _blocks(lcp)
     w, z = lcp.point_from_basis(basis, x)  # new arrays
     op = ~np.asarray(basis[:k], bool)
@@ -240,8 +244,9 @@ def canonical_point(lcp, basis, x, *, atol: float = 0.0) -> tuple[np.ndarray, np
         q = w[3 * k:3 * k + m] - w[3 * k + m:]
         w[3 * k:3 * k + m], w[3 * k + m:] = np.maximum(q, 0.0), np.maximum(-q, 0.0)
         z[3 * k:] = 0.0
-    for a in (w, z):
-        a[(a < 0) & (a >= -atol)] = 0.0
+    aw, az = atol if isinstance(atol, tuple) else (atol, atol)
+    for a, t in ((w, aw), (z, az)):
+        a[(a < 0) & (a >= -t)] = 0.0
     return w, z
 
 

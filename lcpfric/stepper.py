@@ -55,11 +55,13 @@ from ._segment import sensitivity_segment
 from ._threads import blas_limit
 from .backends import solve
 from .basis import BasisFactor
+from .certificate import problem_scales
 from .errors import InputError, SolveFailed
 from .loads import LoadHistory
 from .path import Change, Event, EventKind, Failure, Path, Step
 from .problem import ContactProblem
 from .rate import active_set
+from .scaling import rhs_level
 from .sensitivity import node_status
 from .solution import Status
 
@@ -78,6 +80,8 @@ class _Run:
         self.tol, self.native = tol, native
         self.max_steps = 10_000
         self.deadline = math.inf
+        self.level = None  # the level of the problem's data (_data_level)
+        self.step_scales = None  # the current step's (sensitivity_segment)
         self.g = problem.load_direction()
         self.steps: list[Step] = []
         self.prev_sol = None
@@ -85,6 +89,10 @@ class _Run:
         self.predict = False
         self.factor = None  # BasisFactor of the last basis factorized
         self.basis = None  # the last step's basis
+
+    def scales(self, lcp, w):
+        """The scales the zero tests at the state ``w`` take (:func:`_data_level`)."""
+        return problem_scales(lcp.equilibration, lcp.r, w, level=self.level)
 
     def factor_for(self, lcp, basis):
         """A :class:`~lcpfric.basis.BasisFactor` of ``basis``, updated from the last one."""
@@ -147,13 +155,24 @@ def _fixed_segment(run, state, seg, a, b, n):
         lam1 = b if j == n else a + (b - a) * j / n
         lcp1 = run.lcp(state, lam1)
         sol = run.solve(lcp1, lam1)
-        basis = sol.basis if sol.basis is not None else active_set(lcp1, sol.w, sol.z, g).basis
+        basis = sol.basis if sol.basis is not None else active_set(
+            lcp1, sol.w, sol.z, g, scales=run.scales(lcp1, sol.w)).basis
         status = node_status(lcp1, sol.w, sol.z, start=(state.P, state.S_T),
                              load_step=lam1 - state.load, cert_tol=run.tol)
         state = problem.advance(state, sol, lam1)
         kind = EventKind.SEGMENT_END if j == n else EventKind.INCREMENT
         run.record(seg, lam1, (b - a) / n, Event(kind), basis, status, state)
     return state
+
+
+def _data_level(problem, history):
+    """The level of the problem's data the stepper's zero tests take (with the state's own
+    size, :func:`lcpfric.certificate.problem_scales`): the data ``|r|`` of the unloaded body
+    plus the largest ``|λ|`` of the history times ``|g|``. An increment LCP at a state with
+    no force and no gap has no scale of its own; the whole problem has, in any units."""
+    span = float(np.abs(history.knots).max())
+    base = problem.lcp()
+    return rhs_level(base.equilibration, np.abs(base.r) + span * np.abs(problem.load_direction()))
 
 
 def _with_changes(steps):
@@ -268,6 +287,7 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
     name = backend if isinstance(backend, str) else getattr(backend, "__name__", "custom")
     run = _Run(problem, history, backend, tol, native)
     run.deadline = math.inf if time_limit is None else time.perf_counter() + time_limit
+    run.level = _data_level(problem, history)
     run.max_steps = int(max_steps) if max_steps is not None else max(
         10_000, 20 * problem.k * len(history.segments))
     run.predict = bool(backend == "lemke") if predict is None else bool(predict)

@@ -75,7 +75,7 @@ def test_toggled_gives_every_subset_by_woodbury(lcp_and_basis):
     F = BasisFactor(lcp, basis)
     k = lcp.blocks.k
     J = np.array([1, k + 1, 2 * k + 1, 4, k + 4])
-    T, y = F.toggled(J), F.solve(lcp.r)
+    T, y = F.toggled(J), F.solve(lcp.r) / F.unit()  # in the scaled units
     checked = 0
     for mask in range(1, 2 ** J.size):
         sel = np.flatnonzero([(mask >> i) & 1 for i in range(J.size)])
@@ -85,7 +85,7 @@ def test_toggled_gives_every_subset_by_woodbury(lcp_and_basis):
         if np.linalg.cond(C) > 1e8:
             continue
         cap = np.eye(sel.size) + T[np.ix_(J[sel], sel)]
-        x = y - T[:, sel] @ np.linalg.solve(cap, y[J[sel]])
+        x = (y - T[:, sel] @ np.linalg.solve(cap, y[J[sel]])) * F.unit(b)
         assert np.allclose(x, np.linalg.solve(C, lcp.r), rtol=1e-8, atol=1e-10)
         checked += 1
     assert checked >= 8  # most subsets are regular bases
