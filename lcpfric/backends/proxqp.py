@@ -41,6 +41,7 @@ EPS_FLOOR = 1e-12
 # the QPs here take < 100 ProxQP iterations; one that does not converge was measured to run
 # for minutes under the native limit of 10⁴ (each with up to 1500 inner iterations)
 MAX_ITER = 1000
+INFEASIBILITY_TOL = 1e-6  # eps_primal_inf and eps_dual_inf (ProxQP's default: 1e-4)
 _OUT = proxqp.QPSolverOutput
 _STATUS = {
     _OUT.PROXQP_SOLVED: Status.SOLVED,
@@ -71,6 +72,9 @@ class Inner:
         s.eps_duality_gap_abs, s.eps_duality_gap_rel = self.eps, 0.0
         s.verbose = False
         s.max_iter = int(self.max_iter or MAX_ITER)
+        # the default 1e-4 declared a feasible scaled direct QP (random k = 3, m = 1, an open
+        # gap 2.7e3 times the others in r̂) primal infeasible after 9 iterations; 1e-6 solves
+        s.eps_primal_inf = s.eps_dual_inf = INFEASIBILITY_TOL
         for k, v in self.native.items():
             setattr(s, k, v)
         eq = (q.A, q.b) if self.n_eq else (None, None)

@@ -42,8 +42,12 @@ TOLERANCES = {
     "proxqp": lambda e: dict(eps_abs=max(e, 1e-12), eps_rel=0.0, check_duality_gap=True,
                              eps_duality_gap_abs=max(e, 1e-12), eps_duality_gap_rel=0.0),
     "scs": lambda e: dict(eps_abs=max(e, 1e-9), eps_rel=max(e, 1e-9), max_iters=200_000),
+    # HiGHS regularizes the Hessian by 1e-7 by default: in the scaled QPs, whose Hessian
+    # diagonal can be 4e-5 (the layer scene: diag(B) / ‖B‖∞), that moved the answer by 1e-7
+    # and the fixed point stalled at 1.8e-7; at the feasibility tolerance it converges
     "highs": lambda e: dict(primal_feasibility_tolerance=max(e, 1e-10),
-                            dual_feasibility_tolerance=max(e, 1e-10)),
+                            dual_feasibility_tolerance=max(e, 1e-10),
+                            qp_regularization_value=max(e, 1e-10)),
 }
 _SPARSE = {"osqp", "clarabel", "scs", "highs"}  # solvers that want sparse matrices
 
