@@ -1,4 +1,4 @@
-"""QP backends: invariance to units.
+"""QP backends: time and work limits, the best point, invariance to units.
 
 Every check of an answer is computed here from the problem's data (forces mapped by hand,
 finite values, elapsed wall time); ``sol.found`` alone is never trusted.
@@ -7,13 +7,16 @@ finite values, elapsed wall time); ``sol.found`` alone is never trusted.
 from __future__ import annotations
 
 import dataclasses
+import math
+import time
 
 import numpy as np
 import pytest
 from conftest import options_of, tol_of
 
 import lcpfric
-from lcpfric import LCP
+from lcpfric import LCP, Status
+from lcpfric.backends.qp import InnerResult, Tresca, solve_with
 from lcpfric.testing import random_friction_problem
 
 pytestmark = [  # solvers' own warnings through qpsolvers (HiGHS: no warm start; SCS)
@@ -21,6 +24,8 @@ pytestmark = [  # solvers' own warnings through qpsolvers (HiGHS: no warm start;
     pytest.mark.filterwarnings("ignore::PendingDeprecationWarning"),
 ]
 
+FAILED = {Status.ITERATION_LIMIT, Status.NOT_CONVERGED, Status.TIME_LIMIT, Status.INFEASIBLE,
+          Status.NUMERICAL_ERROR, Status.NONCONVEX}
 # the dedicated backends solve the small random problems (measured); see test_qp_backends
 MUST_SOLVE = {"osqp", "clarabel", "proxqp", "cvxpy"}
 
@@ -28,6 +33,159 @@ MUST_SOLVE = {"osqp", "clarabel", "proxqp", "cvxpy"}
 def forces(prob, sol) -> np.ndarray:
     f = prob.forces(sol)
     return np.concatenate([f.P, f.S_T])
+
+
+def finite_point(sol) -> bool:
+    return bool(np.all(np.isfinite(sol.w)) and np.all(np.isfinite(sol.z)))
+
+
+# --------------------------------------------------------------------------- time limit
+@pytest.fixture(scope="module")
+def slow_problem():
+    """Needs 4 QPs with every QP backend (measured: the first, all-stick Tresca QP leaves
+    the slipping nodes wrong), so a limit that allows one QP must stop the fixed point."""
+    return random_friction_problem(60, 0.5, m=1, seed=3)
+
+
+def test_tiny_time_limit_stops_at_once_with_a_finite_best_point(qp_backend, slow_problem):
+    prob = slow_problem
+    opts = options_of(qp_backend)
+    t = tol_of(qp_backend).solve
+    full = lcpfric.solve(prob, qp_backend, tol=t, time_limit=math.inf, **opts)
+    assert full.iterations["outer"] >= 2  # the problem takes more than one QP
+    t0 = time.perf_counter()
+    sol = lcpfric.solve(prob, qp_backend, tol=t, time_limit=1e-3, **opts)
+    elapsed = time.perf_counter() - t0
+    print(f"\n{qp_backend}: {sol.status} in {elapsed:.3f} s, outer {sol.iterations['outer']} "
+          f"(unlimited: {full.iterations['outer']}); {sol.message[:80]}")
+    assert sol.status is Status.TIME_LIMIT
+    assert sol.iterations["outer"] == 1  # the deadline stopped it after its first QP
+    assert finite_point(sol) and sol.w.shape == (prob.lcp().n,)
+    # a cold setup and one QP measured ≤ 0.14 s here (cvxpy, with its canonicalization; the
+    # native solvers ≤ 0.06 s); 1 s leaves 7× for a loaded machine
+    assert elapsed <= 1e-3 + 1.0
+
+
+class _Scripted:
+    """A fake inner solver: the QP answers of ``script`` in turn, recording the time it is
+    given each time (the driver's contract with every inner solver)."""
+
+    def __init__(self, script, pause=0.0):
+        self.script, self.pause, self.calls, self.given = list(script), pause, 0, []
+
+    def update(self, **vectors):
+        pass
+
+    def solve(self, time_limit=math.inf):
+        self.given.append(time_limit)
+        time.sleep(self.pause)
+        x, y, status = self.script[min(self.calls, len(self.script) - 1)]
+        self.calls += 1
+        return InnerResult(x=x, y=y, status=status, native=str(status), iterations=1)
+
+
+def _drive(lcp, inner, **kw):
+    return solve_with(lambda qp, eps, mi: inner, lcp, backend="scripted", tol=1e-10,
+                      max_iter=None, warm_start=None, formulation="tresca", accuracy=None,
+                      polish=False, **kw)
+
+
+def test_each_inner_solve_gets_the_time_left_and_the_deadline_stops_the_loop():
+    prob = random_friction_problem(6, 0.5, m=0, seed=2)
+    lcp = prob.lcp()
+    x = np.zeros(2 * prob.k)  # F = 0: never a solution here (the loads press the nodes)
+    inner = _Scripted([(x, np.zeros(0), Status.SOLVED)], pause=0.05)
+    limit = 0.18
+    t0 = time.perf_counter()
+    res = _drive(lcp, inner, time_limit=limit, outer_max_iter=50)
+    elapsed = time.perf_counter() - t0
+    assert res.status is Status.TIME_LIMIT
+    # 0.05 s per QP: the 4th starts at ≈ 0.15 s and ends past the deadline, the 5th never
+    # starts (sleep() only overshoots, by < 10 ms normally: ±1 QP allowed)
+    assert 3 <= inner.calls <= 5
+    g = inner.given
+    assert all(a > b for a, b in zip(g, g[1:], strict=False))  # less and less time left
+    assert g[0] <= limit and all(0 < v <= limit for v in g)
+    assert elapsed <= limit + 0.05 + 0.1  # one QP past the deadline, 0.1 s of slack
+    inner2 = _Scripted([(x, np.zeros(0), Status.SOLVED)])
+    _drive(lcp, inner2, time_limit=math.inf, outer_max_iter=3)
+    assert inner2.given == [math.inf] * 3  # no limit: the solvers are told none
+
+
+def test_a_failed_run_returns_its_best_iterate_not_its_last():
+    """Scripted iterates: QP 1 near the solution, QP 2 far from it, QP 3 fails. The answer
+    must be QP 1's forces (the smallest certificate measure), mapped back exactly."""
+    prob = random_friction_problem(6, 0.5, m=0, seed=2)
+    lcp = prob.lcp()
+    ref = lcpfric.solve(lcp, "lemke")
+    assert ref.found
+    f = Tresca(lcp).scales.force  # the QP's force unit: x = F / f
+    F = forces(prob, ref)
+    good = F / f * (1 + 1e-4)  # 1e-4 relative off the solution
+    bad = F / f * 1.5
+    inner = _Scripted([(good, np.zeros(0), Status.SOLVED), (bad, np.zeros(0), Status.SOLVED),
+                       (bad, np.zeros(0), Status.NOT_CONVERGED)])
+    res = _drive(lcp, inner, time_limit=math.inf, outer_max_iter=10)
+    assert inner.calls == 3 and res.status is Status.NOT_CONVERGED
+    got = forces(prob, (res.w, res.z))
+    # the first iterate's point, forces f·x (P ≥ 0 and no slip bound yet: nothing clipped)
+    assert np.max(np.abs(got - f * good)) <= 1e-14 * np.max(np.abs(F))
+    mine = lcp.residuals(res.w, res.z).relative
+    other = Tresca(lcp).point(bad, np.zeros(0))
+    assert mine < lcp.residuals(*other).relative
+
+
+# --------------------------------------------------------------------------- work limit
+@pytest.fixture(scope="module")
+def fc2d_00727():
+    from lcpfric.io import data_dir, read_siconos
+
+    path = data_dir() / "fc2d" / "FrictionContactProblem00727.dat"
+    if not path.exists():
+        pytest.skip(f"Siconos fc2d data not found in {path.parent}")
+    return read_siconos(path)
+
+
+def _check_failed_cleanly(prob, sol, elapsed, bound):
+    print(f"\n{sol.backend}: {sol.status} in {elapsed:.2f} s, {sol.iterations}; "
+          f"{sol.message[:90]}")
+    assert sol.status in FAILED or sol.found
+    if not sol.found:
+        assert sol.message  # says what stopped it
+    assert finite_point(sol)
+    assert elapsed <= bound
+
+
+def test_proxqp_on_00727_stops_in_seconds(fc2d_00727):
+    """The first Tresca QP of 00727 (all stick) is unbounded below (B is singular:
+    λ_min = −5e-8 against λ_max = 3.5): ProxQP diverged for 19 min under its native limits
+    (10⁴ × 1500 Newton steps). With MAX_ITER = MAX_ITER_IN = 100 it stops at its iteration
+    limit in 0.8 s (measured), with the default time limit (12.4 s at n = 1101)."""
+    from lcpfric.backends.proxqp import MAX_ITER, MAX_ITER_IN
+
+    t0 = time.perf_counter()
+    sol = lcpfric.solve(fc2d_00727, "proxqp")
+    elapsed = time.perf_counter() - t0
+    # worst case of the work limits: MAX_ITER·(MAX_ITER_IN + 1) = 10 100 Newton steps at
+    # 0.45 ms (measured at this size) ≈ 4.5 s, twice that is 9 s < the 12.4 s time limit,
+    # which ProxQP (no time limit of its own) could not enforce inside a QP
+    assert MAX_ITER * (MAX_ITER_IN + 1) <= 10_100
+    _check_failed_cleanly(fc2d_00727, sol, elapsed, bound=9.0)
+    assert not sol.found and sol.status is Status.ITERATION_LIMIT
+
+
+@pytest.mark.slow
+def test_every_qp_backend_on_00727_returns_within_its_time_limit(qp_backend, fc2d_00727):
+    """Measured with the default limit: every backend fails the first QP (dual infeasible,
+    insufficient progress, iteration limit ...) in ≤ 1.2 s, except SCS through qpsolvers,
+    which iterates on the unbounded QP until its time limit."""
+    limit = 3.0
+    t0 = time.perf_counter()
+    sol = lcpfric.solve(fc2d_00727, qp_backend, time_limit=limit)
+    elapsed = time.perf_counter() - t0
+    # the limit, plus the cost of mapping and certifying one point (~0.1 s at n = 1101) and
+    # the one QP ProxQP may run past the deadline (≤ 4.5 s worst case, above), with room
+    _check_failed_cleanly(fc2d_00727, sol, elapsed, bound=limit + 5.0)
 
 
 # --------------------------------------------------------------------------- units

@@ -3,6 +3,7 @@ the LCP's active set (see :mod:`lcpfric.backends.qp` for the method and the opti
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
 
@@ -27,6 +28,9 @@ from .qp import (
 
 __all__ = ["solve_with", "guess_basis", "guess_units", "polish"]
 
+#: The native time a first QP gets when the deadline has already passed (during setup): the
+#: solvers that have a time limit then return their first iterate, a point to return.
+MIN_SLICE = 1e-3
 #: Relative size below which a negative basic value of the polish is round-off (≈ 5000 ε: the
 #: forward error of one LU solve of a basis matrix with condition number up to ~10³ in the
 #: scaled units, with room).
@@ -148,6 +152,17 @@ def _formulation(lcp: LCP, formulation, warm_start):
     return Saxce(lcp, lcp.problem.mu * np.abs(f.D_T))
 
 
+def _check_time_limit(time_limit) -> float:
+    try:
+        t = float(time_limit)
+    except (TypeError, ValueError):
+        raise InputError(f"time_limit: expected seconds (a number > 0), got {time_limit!r}") \
+            from None
+    if not t > 0:
+        raise InputError(f"time_limit: must be > 0 seconds (math.inf: no limit), got {t!r}")
+    return t
+
+
 def solve_with(
     make_inner,
     lcp: LCP,
@@ -162,6 +177,7 @@ def solve_with(
     outer_tol: float | None = None,
     outer_max_iter: int = 200,
     polish: bool = True,
+    time_limit: float = math.inf,
     blas_threads: int | None = 1,
     settings_key: tuple = (),
 ) -> BackendResult:
@@ -169,19 +185,25 @@ def solve_with(
 
     ``make_inner`` is the backend's own constructor; the rest is the same for every backend:
     the formulation, the fixed point and its relaxation, warm start from a previous
-    ``Solution`` (its ``factor`` holds the inner solver), and the mapping back to ``(w, z)``.
+    ``Solution`` (its ``factor`` holds the inner solver), the mapping back to ``(w, z)``, and
+    the time limit: a deadline ``time_limit`` seconds after the call, checked between QPs,
+    each inner solve getting what remains (``inner.solve(time_limit=…)``, the solver's own
+    time limit where it has one). A run that stops short of a certified point (time limit,
+    a failed inner QP, a stall, the outer limit) returns the best point it computed: the
+    iterate with the smallest certificate measure ``lcp.residuals(w, z).relative``.
     """
+    t0 = time.perf_counter()
     if accuracy is not None and accuracy not in ACCURACY:
         raise InputError(f"accuracy: {accuracy!r} is not one of {tuple(ACCURACY)}")
     if not 0.0 < relax <= 1.0:
         raise InputError(f"relax: the under-relaxation ω must be in (0, 1], got {relax}")
+    time_limit = _check_time_limit(time_limit)
     eps = ACCURACY[accuracy] if accuracy is not None else tol
     outer_tol = max(tol, eps) if outer_tol is None else outer_tol
     form = _formulation(lcp, formulation, warm_start)
     qp = form.qp()
     key = (backend, form.name, eps, max_iter, settings_key)
     state = getattr(warm_start, "factor", None)
-    t0 = time.perf_counter()
     if isinstance(state, QPState) and state.key == key and _same_matrix(state, lcp):
         inner = state.inner
         inner.update(**qp.vectors())
@@ -198,11 +220,13 @@ def solve_with(
         reused = False
     setup = time.perf_counter() - t0
     run = _Run(lcp, form, inner, eps=eps, outer_tol=outer_tol, relax=relax, polish=polish,
-               limit=1 if form.name == "direct" else outer_max_iter)
+               limit=1 if form.name == "direct" else outer_max_iter,
+               deadline=t0 + time_limit, time_limit=time_limit, n_x=qp.n)
     # numpy's dense work here (gaps, residuals, the polish solve) is small and BLAS-2 bound:
     # a multi-threaded BLAS on a busy 2-core machine made a 300 × 300 solve 37× slower
     with blas_limit(blas_threads if lcp.n >= 200 else None):
         run.loop()
+    sc = getattr(form, "scales", None)
     return BackendResult(
         w=run.w if run.w is not None else np.zeros(lcp.n), z=run.z, status=run.status,
         message=run.message, basis=run.basis,
@@ -210,20 +234,25 @@ def solve_with(
         solve_time=dict(setup=setup + run.setup_t, solve=run.solve_t + run.polish_t),
         extras=dict(native_status=run.native, formulation=form.name, accuracy=accuracy,
                     eps=eps, relax=relax, reused_solver=reused, polished=run.basis is not None,
-                    polish_time=run.polish_t, residual_history=run.history),
+                    polish_time=run.polish_t, residual_history=run.history,
+                    time_limit=time_limit,
+                    scales=None if sc is None else dict(flexibility=sc.flex, force=sc.force)),
         factor=QPState(key=key, problem=lcp.problem, M=lcp.M, inner=inner),
     )
 
 
 class _Run:
     """The outer loop: solve, map to ``(w, z)``, check, polish when the active set settles,
-    advance the fixed point."""
+    advance the fixed point; stop at the deadline with the best point."""
 
-    def __init__(self, lcp, form, inner, *, eps, outer_tol, relax, polish, limit):
+    def __init__(self, lcp, form, inner, *, eps, outer_tol, relax, polish, limit, deadline,
+                 time_limit, n_x):
         self.lcp, self.form, self.inner = lcp, form, inner
         self.eps, self.outer_tol, self.relax, self.polish, self.limit = (
             eps, outer_tol, relax, polish, limit)
+        self.deadline, self.time_limit, self.n_x = deadline, time_limit, n_x
         self.w = self.z = self.basis = None
+        self.best: tuple[float, np.ndarray, np.ndarray] | None = None
         self.status, self.message, self.native = Status.ITERATION_LIMIT, "", ""
         self.outer = self.inner_it = 0
         self.setup_t = self.solve_t = self.polish_t = 0.0
@@ -231,6 +260,27 @@ class _Run:
         self._tried: list[np.ndarray] = []
         self._scaled = None
         self._guess_units = None
+
+    def _remaining(self) -> float:
+        return self.deadline - time.perf_counter()
+
+    def _consider(self, w, z):
+        """The certificate's residuals of an iterate; the best one is kept."""
+        res = self.lcp.residuals(w, z)
+        if self.best is None or res.relative < self.best[0]:
+            self.best = (res.relative, w, z)
+        return res
+
+    def _stop(self, status: Status, message: str):
+        """End without a certified point: the best iterate is the answer."""
+        self.status, self.message = status, message
+        if self.best is not None:
+            self.w, self.z = self.best[1], self.best[2]
+            self.message += f"; best point returned (certificate measure {self.best[0]:.2e})"
+        else:
+            self.w, self.z = np.zeros(self.lcp.n), self.lcp.r.copy()
+            self.message += "; no usable iterate: w = 0 returned"
+        self.basis = None
 
     def _units(self):
         if self._guess_units is None:
@@ -248,19 +298,22 @@ class _Run:
 
     def _try_polish(self, better_than: float | None = None) -> bool:
         """Polish; keep the result if it passes (and, given ``better_than``, improves on
-        that natural residual)."""
+        that certificate measure). Skipped once the deadline has passed."""
+        if self._remaining() <= 0:
+            return False
         t0 = time.perf_counter()
+        scaled = self._scaled_lcp()
         guess = guess_basis(self.lcp, self.w, self.z, self._units())
         if any(np.array_equal(guess, b) for b in self._tried):
             self.polish_t += time.perf_counter() - t0
             return False
         self._tried.append(guess)
-        out = polish(self.lcp, self.w, self.z, self._scaled_lcp(), self._units())
+        out = polish(self.lcp, self.w, self.z, scaled, self._units())
         ok = False
         if out is not None:
-            res = self.lcp.residuals(out[0], out[1])
+            res = self._consider(out[0], out[1])
             if res.passes(self.outer_tol) and (better_than is None
-                                               or res.natural < better_than):
+                                               or res.relative < better_than):
                 self.w, self.z, self.basis = out
                 ok = True
         self.polish_t += time.perf_counter() - t0
@@ -269,27 +322,41 @@ class _Run:
     def loop(self):
         form, lcp, last_guess = self.form, self.lcp, None
         for outer in range(1, self.limit + 1):
+            remaining = self._remaining()
+            if remaining <= 0 and self.best is not None:
+                self._stop(Status.TIME_LIMIT, f"time limit of {self.time_limit:g} s reached "
+                                              f"after {outer - 1} QP(s)")
+                return
             self.outer = outer
-            res = self.inner.solve()
+            # the first QP always runs (with at least MIN_SLICE of native time) so that there
+            # is a point to return
+            res = self.inner.solve(time_limit=max(remaining, MIN_SLICE))
             self.solve_t += res.solve_time
             self.setup_t += res.setup_time
             self.inner_it += res.iterations
             self.native = res.native
-            q = -res.y
-            if res.status is not Status.SOLVED:
-                self.status, self.message = res.status, f"inner QP {outer}: {res.native}"
-                if self.w is None and np.all(np.isfinite(res.x)):
-                    self.w, self.z = form.point(res.x, q)
+            x = np.asarray(res.x, dtype=float)
+            y = np.asarray(res.y, dtype=float)
+            finite = x.shape == (self.n_x,) and bool(np.all(np.isfinite(x))
+                                                      and np.all(np.isfinite(y)))
+            q = -y if finite else None
+            resid = None
+            if finite:
+                w, z = form.point(x, q)
+                resid = self._consider(w, z)
+            status = res.status
+            if status is Status.SOLVED and resid is None:
+                status = Status.NUMERICAL_ERROR  # a claim of success without a usable point
+            if status is not Status.SOLVED:
+                self._stop(status, f"inner QP {outer}: {res.native}")
                 return
-            self.w, self.z = form.point(res.x, q)
-            resid = lcp.residuals(self.w, self.z)
-            self.history.append(resid.natural)
+            self.w, self.z = w, z
+            self.history.append(resid.relative)
             if resid.passes(self.outer_tol):
                 # converged: the exact point on the same active set, where it is better (the
-                # natural residual can pass while forces are off by residual / flexibility,
-                # e.g. 2e-4 relative at E = 2e5 with 1e-9 passing)
+                # residual can pass while forces are off by residual / flexibility)
                 if self.polish:
-                    self._try_polish(better_than=resid.natural)
+                    self._try_polish(better_than=resid.relative)
                 self.status = Status.SOLVED
                 return
             guess = guess_basis(lcp, self.w, self.z, self._units())
@@ -306,16 +373,18 @@ class _Run:
                 self.status = Status.SOLVED  # the inner solver's claim; the certificate decides
                 return
             if stalled:
-                self.status = Status.NOT_CONVERGED
-                self.message = (f"fixed point stalled after {outer} QPs at natural residual "
-                                f"{min(h):.2e} (no progress in {STALL} QPs; inner accuracy "
-                                f"{self.eps:g})")
+                self._stop(Status.NOT_CONVERGED,
+                           f"fixed point stalled after {outer} QPs at certificate measure "
+                           f"{min(h):.2e} (no progress in {STALL} QPs; inner accuracy "
+                           f"{self.eps:g})")
                 return
             last_guess = guess
-            self.inner.update(**form.advance(res.x, q, self.relax))
-        self.message = f"fixed point: no convergence in {self.limit} QPs (ω = {self.relax})"
+            self.inner.update(**form.advance(x, q, self.relax))
         if self.polish and self._try_polish():
             self.status = Status.SOLVED
+            return
+        self._stop(Status.ITERATION_LIMIT,
+                   f"fixed point: no convergence in {self.limit} QPs (ω = {self.relax})")
 
 
 def _same_matrix(state: QPState, lcp: LCP) -> bool:

@@ -16,10 +16,14 @@ Tolerances: ``tol_gap_abs = tol_gap_rel = tol_feas = eps``, floored at 1e-10 (at
 Clarabel was measured to stop with ``InsufficientProgress`` on an early iterate), and
 ``tol_ktratio = eps``; ``AlmostSolved`` counts as the solver's claim of success (the
 certificate decides). Native options are set on ``DefaultSettings``.
+
+Time limit: each solve gets the time left before the driver's deadline as Clarabel's
+``time_limit`` (``MaxTime`` is :attr:`Status.TIME_LIMIT`).
 """
 
 from __future__ import annotations
 
+import math
 import time
 
 import clarabel
@@ -37,7 +41,7 @@ _STATUS = {
     "Solved": Status.SOLVED,
     "AlmostSolved": Status.SOLVED,
     "MaxIterations": Status.ITERATION_LIMIT,
-    "MaxTime": Status.ITERATION_LIMIT,
+    "MaxTime": Status.TIME_LIMIT,
     "PrimalInfeasible": Status.INFEASIBLE,
     "AlmostPrimalInfeasible": Status.INFEASIBLE,
     "DualInfeasible": Status.INFEASIBLE,
@@ -100,8 +104,12 @@ class Inner:
             kw["b"] = self._rows()[1]
         self.solver.update(**kw)
 
-    def solve(self) -> InnerResult:
+    def solve(self, time_limit: float = math.inf) -> InnerResult:
         t0 = time.perf_counter()
+        limit = float(time_limit)
+        if limit != self.settings.time_limit:
+            self.settings.time_limit = limit
+            self.solver.update(settings=self.settings)
         sol = self.solver.solve()
         t = time.perf_counter() - t0
         setup, self.setup_time = self.setup_time, 0.0
@@ -112,16 +120,18 @@ class Inner:
                            iterations=int(sol.iterations), setup_time=setup, solve_time=t)
 
 
-def solve(lcp, *, tol, max_iter=None, warm_start=None, formulation=None, accuracy=None,
-          relax=1.0, outer_tol=None, outer_max_iter=200, polish=True, **native) -> BackendResult:
+def solve(lcp, *, tol, max_iter=None, warm_start=None, time_limit=math.inf, formulation=None,
+          accuracy=None, relax=1.0, outer_tol=None, outer_max_iter=200, polish=True,
+          **native) -> BackendResult:
     """Solve ``lcp`` with Clarabel on ``formulation`` (see :mod:`lcpfric.backends.qp`).
 
     ``max_iter`` limits Clarabel's iterations per QP; ``outer_tol``/``outer_max_iter`` and
-    ``relax`` (ω) control the fixed point; ``native`` sets ``clarabel.DefaultSettings``.
+    ``relax`` (ω) control the fixed point; ``time_limit`` (seconds) the whole solve;
+    ``native`` sets ``clarabel.DefaultSettings``.
     """
     return solve_with(
         lambda qp, eps, mi: Inner(qp, eps, mi, native), lcp, backend="clarabel", tol=tol,
         max_iter=max_iter, warm_start=warm_start, formulation=formulation, accuracy=accuracy,
         relax=relax, outer_tol=outer_tol, outer_max_iter=outer_max_iter, polish=polish,
-        settings_key=(repr(sorted(native.items())),),
+        time_limit=time_limit, settings_key=(repr(sorted(native.items())),),
     )

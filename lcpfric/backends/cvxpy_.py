@@ -9,14 +9,20 @@ as :attr:`Status.NONCONVEX` before any solver runs, which is the point of a mode
 
 Tolerances: for Clarabel ``tol_gap_abs = tol_gap_rel = tol_feas = eps`` (floored at
 1e-10, see :mod:`lcpfric.backends.clarabel_`); for other solvers their defaults unless given
-natively. Native options go to
-``Problem.solve``. The equality constraint's ``dual_value`` is ``y`` in the convention of
+natively. Native options go to ``Problem.solve``.
+
+Time limit: each solve gets the time left before the driver's deadline as the solver's own
+option (:data:`TIME_OPTION`); cvxpy reports a solver stopped by it as ``USER_LIMIT``, which
+is :attr:`Status.TIME_LIMIT` when the time was used up (else :attr:`Status.ITERATION_LIMIT`).
+
+The equality constraint's ``dual_value`` is ``y`` in the convention of
 :class:`~lcpfric.backends.qp.InnerResult` (cvxpy's Lagrangian adds ``+νᵀ(Ax − b)``); the
 tests check the sign through the certificate, which fails at once if ``q`` has the wrong one.
 """
 
 from __future__ import annotations
 
+import math
 import time
 
 import cvxpy as cp
@@ -25,7 +31,7 @@ import numpy as np
 from ..solution import BackendResult, Status
 from .qp import QP, InnerResult, NonConvex, solve_with
 
-__all__ = ["solve"]
+__all__ = ["solve", "TIME_OPTION"]
 
 EPS_FLOOR = 1e-10
 _STATUS = {
@@ -37,6 +43,10 @@ _STATUS = {
     cp.UNBOUNDED_INACCURATE: Status.INFEASIBLE,
     cp.USER_LIMIT: Status.ITERATION_LIMIT,
 }
+#: The solver option that carries the time left (seconds), per cvxpy solver.
+TIME_OPTION = {cp.CLARABEL: "time_limit", cp.OSQP: "time_limit", cp.SCS: "time_limit_secs",
+               cp.HIGHS: "time_limit"}
+_MAX_ITER_OPTION = {cp.CLARABEL: "max_iter", cp.OSQP: "max_iter", cp.SCS: "max_iters"}
 
 
 class Inner:
@@ -52,8 +62,8 @@ class Inner:
             opts.setdefault("tol_gap_abs", e)
             opts.setdefault("tol_gap_rel", e)
             opts.setdefault("tol_feas", e)
-            if max_iter:
-                opts.setdefault("max_iter", int(max_iter))
+        if max_iter and self.solver in _MAX_ITER_OPTION:
+            opts.setdefault(_MAX_ITER_OPTION[self.solver], int(max_iter))
         self.opts = opts
         self.setup_time = 0.0
         self._build()
@@ -108,16 +118,22 @@ class Inner:
         else:
             self._set()
 
-    def solve(self) -> InnerResult:
+    def solve(self, time_limit: float = math.inf) -> InnerResult:
+        opts = self.opts
+        timed = math.isfinite(time_limit) and self.solver in TIME_OPTION
+        if timed:
+            opts = dict(opts, **{TIME_OPTION[self.solver]: float(time_limit)})
         t0 = time.perf_counter()
         try:
-            self.problem.solve(solver=self.solver, **self.opts)
+            self.problem.solve(solver=self.solver, **opts)
             native = str(self.problem.status)
         except cp.error.SolverError as exc:
             native = f"SolverError: {exc}"
         t = time.perf_counter() - t0
         setup, self.setup_time = self.setup_time, 0.0
         status = _STATUS.get(native, Status.NUMERICAL_ERROR)
+        if timed and status is not Status.SOLVED and t >= time_limit:
+            status = Status.TIME_LIMIT
         n = self.qp.n
         x = self.x.value if self.x.value is not None else np.full(n, np.nan)
         y = (np.asarray(self.eq.dual_value, dtype=float)
@@ -129,16 +145,17 @@ class Inner:
                            iterations=it, setup_time=setup, solve_time=t)
 
 
-def solve(lcp, *, tol, max_iter=None, warm_start=None, formulation=None, accuracy=None,
-          relax=1.0, outer_tol=None, outer_max_iter=200, polish=True, **native) -> BackendResult:
+def solve(lcp, *, tol, max_iter=None, warm_start=None, time_limit=math.inf, formulation=None,
+          accuracy=None, relax=1.0, outer_tol=None, outer_max_iter=200, polish=True,
+          **native) -> BackendResult:
     """Solve ``lcp`` with a cvxpy model of ``formulation`` (see :mod:`lcpfric.backends.qp`).
 
     ``solver=`` (native) picks cvxpy's solver (default Clarabel); other native options go to
-    ``Problem.solve``.
+    ``Problem.solve``; ``time_limit`` (seconds) bounds the whole solve.
     """
     return solve_with(
         lambda qp, eps, mi: Inner(qp, eps, mi, native), lcp, backend="cvxpy", tol=tol,
         max_iter=max_iter, warm_start=warm_start, formulation=formulation, accuracy=accuracy,
         relax=relax, outer_tol=outer_tol, outer_max_iter=outer_max_iter, polish=polish,
-        settings_key=(repr(sorted(native.items())),),
+        time_limit=time_limit, settings_key=(repr(sorted(native.items())),),
     )

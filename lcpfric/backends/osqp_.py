@@ -13,10 +13,15 @@ solves the KKT system of the identified active set and so reaches near machine p
 the active set is right. A nonconvex QP (``direct`` at μ > 0) makes OSQP's setup raise
 ``OSQPException(OSQP_NONCVX_ERROR)``, or its solve report ``non convex``: both are reported as
 :attr:`Status.NONCONVEX`. Native options pass through to ``OSQP.setup``.
+
+Time limit: each solve gets the time left before the driver's deadline as OSQP's own
+``time_limit`` (seconds, checked every ADMM iteration; ``OSQP_TIME_LIMIT_REACHED`` is
+:attr:`Status.TIME_LIMIT`).
 """
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -30,12 +35,13 @@ from .qp import QP, InnerResult, NonConvex, solve_with
 __all__ = ["solve"]
 
 EPS_FLOOR = 1e-9
+NO_LIMIT = 1e10  # OSQP's own default time_limit (it must be a positive number)
 
 _STATUS = {
     SolverStatus.OSQP_SOLVED: Status.SOLVED,
     SolverStatus.OSQP_SOLVED_INACCURATE: Status.SOLVED,  # the certificate decides
     SolverStatus.OSQP_MAX_ITER_REACHED: Status.ITERATION_LIMIT,
-    SolverStatus.OSQP_TIME_LIMIT_REACHED: Status.ITERATION_LIMIT,
+    SolverStatus.OSQP_TIME_LIMIT_REACHED: Status.TIME_LIMIT,
     SolverStatus.OSQP_PRIMAL_INFEASIBLE: Status.INFEASIBLE,
     SolverStatus.OSQP_PRIMAL_INFEASIBLE_INACCURATE: Status.INFEASIBLE,
     SolverStatus.OSQP_DUAL_INFEASIBLE: Status.INFEASIBLE,
@@ -58,6 +64,7 @@ class Inner:
                         warm_starting=True, verbose=False)
         settings.update(native)
         self.solver = osqp.OSQP()
+        self.time_limit = NO_LIMIT
         t0 = time.perf_counter()
         try:
             self.solver.setup(P, qp.g, A, *self._lu(), **settings)
@@ -82,8 +89,12 @@ class Inner:
             kw["l"], kw["u"] = self._lu()
         self.solver.update(**kw)
 
-    def solve(self) -> InnerResult:
+    def solve(self, time_limit: float = math.inf) -> InnerResult:
         t0 = time.perf_counter()
+        limit = min(float(time_limit), NO_LIMIT)
+        if limit != self.time_limit:
+            self.solver.update_settings(time_limit=limit)
+            self.time_limit = limit
         res = self.solver.solve(raise_error=False)
         t = time.perf_counter() - t0
         setup, self.setup_time = self.setup_time, 0.0
@@ -94,16 +105,18 @@ class Inner:
                            iterations=int(info.iter), setup_time=setup, solve_time=t)
 
 
-def solve(lcp, *, tol, max_iter=None, warm_start=None, formulation=None, accuracy=None,
-          relax=1.0, outer_tol=None, outer_max_iter=200, polish=True, **native) -> BackendResult:
+def solve(lcp, *, tol, max_iter=None, warm_start=None, time_limit=math.inf, formulation=None,
+          accuracy=None, relax=1.0, outer_tol=None, outer_max_iter=200, polish=True,
+          **native) -> BackendResult:
     """Solve ``lcp`` with OSQP on ``formulation`` (see :mod:`lcpfric.backends.qp`).
 
     ``max_iter`` limits OSQP's ADMM iterations per QP; ``outer_tol``/``outer_max_iter`` and
-    ``relax`` (ω) control the fixed point; ``native`` goes to ``OSQP.setup``.
+    ``relax`` (ω) control the fixed point; ``time_limit`` (seconds) the whole solve;
+    ``native`` goes to ``OSQP.setup``.
     """
     return solve_with(
         lambda qp, eps, mi: Inner(qp, eps, mi, native), lcp, backend="osqp", tol=tol,
         max_iter=max_iter, warm_start=warm_start, formulation=formulation, accuracy=accuracy,
         relax=relax, outer_tol=outer_tol, outer_max_iter=outer_max_iter, polish=polish,
-        settings_key=(repr(sorted(native.items())),),
+        time_limit=time_limit, settings_key=(repr(sorted(native.items())),),
     )

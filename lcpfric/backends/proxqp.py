@@ -20,13 +20,26 @@ Two traps of proxsuite 0.8, both guarded here:
   the duality gap is not). ``check_duality_gap = True`` is always set.
 
 Tolerances: ``eps_abs = eps`` (floored at 1e-12), ``eps_rel = 0``, duality gap
-``eps_duality_gap_abs = eps``; ``max_iter`` defaults to :data:`MAX_ITER`. A warm-started
-solve that fails is retried once cold. ``PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE`` counts as a
-claim of success (the certificate decides). Native options are set on ``QP.settings``.
+``eps_duality_gap_abs = eps``. A warm-started solve that fails is retried once cold (if time
+is left). ``PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE`` counts as a claim of success (the
+certificate decides). Native options are set on ``QP.settings``.
+
+Work limits. ProxQP 0.8 has no time limit, and its native limits (``max_iter = 10⁴`` outer
+augmented-Lagrangian iterations, each with up to ``max_iter_in = 1500`` semi-smooth Newton
+steps) let a QP that has no solution run on: the first Tresca QP of Siconos' fc2d problem
+00727 (all stick, unbounded below because ``B`` is singular, λ_min = −5e-8) diverged for 19
+min, 1500 Newton steps per outer iteration at 0.4 ms each. Measured on every QP of the test
+suite and of the Siconos fc2d problems that converge (random k = 10 … 300 with m = 0, 1, 2,
+Tresca, de Saxcé and direct; 00000 … 00667): at most 14 outer iterations and 32 Newton
+steps in all per QP. :data:`MAX_ITER` = 100 outer (7× that) and :data:`MAX_ITER_IN` = 100
+inner (3× the largest total) bound one QP at 10 100 Newton steps (≈ 4.5 s at n = 734);
+00727 now stops at ``PROXQP_MAX_ITER_REACHED`` after 394 steps, 0.5 s. ``max_iter`` and
+the native ``max_iter_in`` override them. The time limit is checked between QPs only.
 """
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -35,12 +48,11 @@ from proxsuite import proxqp
 from ..solution import BackendResult, Status
 from .qp import QP, InnerResult, solve_with
 
-__all__ = ["solve"]
+__all__ = ["solve", "MAX_ITER", "MAX_ITER_IN"]
 
 EPS_FLOOR = 1e-12
-# the QPs here take < 100 ProxQP iterations; one that does not converge was measured to run
-# for minutes under the native limit of 10⁴ (each with up to 1500 inner iterations)
-MAX_ITER = 1000
+MAX_ITER = 100  # outer (augmented-Lagrangian) iterations per QP: see the module docstring
+MAX_ITER_IN = 100  # inner (semi-smooth Newton) iterations per outer iteration
 INFEASIBILITY_TOL = 1e-6  # eps_primal_inf and eps_dual_inf (ProxQP's default: 1e-4)
 _OUT = proxqp.QPSolverOutput
 _STATUS = {
@@ -60,6 +72,7 @@ class Inner:
         self.eps, self.max_iter, self.native = max(eps, EPS_FLOOR), max_iter, native
         self.n_eq, self.n_in = qp.A.shape[0], qp.C.shape[0]
         self.setup_time = 0.0
+        self.step_time = None
         self._init()
 
     def _init(self):
@@ -72,6 +85,7 @@ class Inner:
         s.eps_duality_gap_abs, s.eps_duality_gap_rel = self.eps, 0.0
         s.verbose = False
         s.max_iter = int(self.max_iter or MAX_ITER)
+        s.max_iter_in = MAX_ITER_IN
         # the default 1e-4 declared a feasible scaled direct QP (random k = 3, m = 1, an open
         # gap 2.7e3 times the others in r̂) primal infeasible after 9 iterations; 1e-6 solves
         s.eps_primal_inf = s.eps_dual_inf = INFEASIBILITY_TOL
@@ -82,7 +96,10 @@ class Inner:
         m.init(q.H, q.g, *eq, *ineq, q.lb, q.ub)
         self.model = m
         self.solved_once = False
-        self.setup_time += time.perf_counter() - t0
+        dt = time.perf_counter() - t0
+        self.setup_time += dt
+        if self.step_time is None:  # the estimate of a Newton step until one is measured
+            self.step_time = dt
 
     def update(self, **vectors):
         for k, v in vectors.items():
@@ -98,30 +115,65 @@ class Inner:
             kw[names[k]] = v
         self.model.update(**kw)
 
-    def _solve_once(self):
-        m = self.model
-        # trap 1: WARM_START_WITH_PREVIOUS_RESULT only once there is a previous result
-        m.settings.initial_guess = (proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-                                    if self.solved_once else proxqp.InitialGuess.NO_INITIAL_GUESS)
-        m.solve()
-        r = m.results
-        x = np.array(r.x)
-        status = _STATUS.get(r.info.status, Status.NUMERICAL_ERROR)
-        # a failed solve leaves no usable previous result: start the next one cold
-        self.solved_once = status is Status.SOLVED and bool(np.all(np.isfinite(x)))
-        return r, status
+    def _solve_once(self, deadline: float):
+        """One QP solve, in chunks of outer iterations that fit before ``deadline``.
 
-    def solve(self) -> InnerResult:
-        t0 = time.perf_counter()
+        ProxQP has no time limit: a chunk is as many outer iterations as the time left
+        affords at the worst case of ``max_iter_in + 1`` Newton steps each (at least one),
+        and the next chunk continues from the previous result
+        (``WARM_START_WITH_PREVIOUS_RESULT`` keeps the iterates, penalties and factorization:
+        a continuation). The cost of a Newton step is the last chunk's, before the first the
+        model's setup time (a step was measured at 0.1 … 0.7 of it, n = 120 … 4040). Without
+        a deadline, or when the whole budget fits, it is one solve as before.
+        """
+        m = self.model
+        budget = int(self.max_iter or MAX_ITER)
+        done = it = 0
         warm = self.solved_once
-        r, status = self._solve_once()
-        it = int(r.info.iter)
-        if warm and status is not Status.SOLVED:
+        while True:
+            chunk = budget - done
+            left = deadline - time.perf_counter()
+            if math.isfinite(left):
+                worst = self.step_time * (int(m.settings.max_iter_in) + 1)  # one outer it.
+                if chunk * worst > left:
+                    chunk = max(1, min(chunk, int(left / worst)))
+            m.settings.max_iter = chunk
+            # trap 1: WARM_START_WITH_PREVIOUS_RESULT only once there is a previous result
+            m.settings.initial_guess = (proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+                                        if warm else proxqp.InitialGuess.NO_INITIAL_GUESS)
+            t0 = time.perf_counter()
+            m.solve()
+            dt = time.perf_counter() - t0
+            r = m.results
+            steps = int(r.info.iter)
+            it += steps
+            if steps:
+                self.step_time = dt / steps
+            stopped = r.info.status == _OUT.PROXQP_MAX_ITER_REACHED
+            done += chunk if stopped else int(r.info.iter_ext)
+            finite = bool(np.all(np.isfinite(np.array(r.x))))
+            if not stopped or done >= budget or not finite or time.perf_counter() >= deadline:
+                break
+            warm = True  # a result to continue from (finite, checked above)
+        status = _STATUS.get(r.info.status, Status.NUMERICAL_ERROR)
+        if stopped and done < budget:
+            status = Status.TIME_LIMIT  # the deadline, not the work limit, ended it
+        # a failed solve leaves no usable previous result: start the next one cold
+        self.solved_once = status is Status.SOLVED and finite
+        return r, status, it
+
+    def solve(self, time_limit: float = math.inf) -> InnerResult:
+        t0 = time.perf_counter()
+        deadline = t0 + time_limit
+        warm = self.solved_once
+        r, status, it = self._solve_once(deadline)
+        if warm and status not in (Status.SOLVED, Status.TIME_LIMIT) and \
+                time.perf_counter() < deadline:
             # a warm start from far away (the bounds moved a lot) was measured to hit the
             # iteration limit where a cold start converges: retry once from scratch
             self._init()
-            r, status = self._solve_once()
-            it += int(r.info.iter)
+            r, status, it2 = self._solve_once(deadline)
+            it += it2
         t = time.perf_counter() - t0
         x, y = np.array(r.x), np.array(r.y)
         setup, self.setup_time = self.setup_time, 0.0
@@ -129,16 +181,20 @@ class Inner:
                            iterations=it, setup_time=setup, solve_time=t)
 
 
-def solve(lcp, *, tol, max_iter=None, warm_start=None, formulation=None, accuracy=None,
-          relax=1.0, outer_tol=None, outer_max_iter=200, polish=True, **native) -> BackendResult:
+def solve(lcp, *, tol, max_iter=None, warm_start=None, time_limit=math.inf, formulation=None,
+          accuracy=None, relax=1.0, outer_tol=None, outer_max_iter=200, polish=True,
+          **native) -> BackendResult:
     """Solve ``lcp`` with ProxQP on ``formulation`` (see :mod:`lcpfric.backends.qp`).
 
-    ``max_iter`` limits ProxQP's iterations per QP; ``outer_tol``/``outer_max_iter`` and
-    ``relax`` (ω) control the fixed point; ``native`` sets ``QP.settings`` attributes.
+    ``max_iter`` limits ProxQP's outer iterations per QP (default :data:`MAX_ITER`; the inner
+    ones are ``max_iter_in``, default :data:`MAX_ITER_IN`, a native option);
+    ``outer_tol``/``outer_max_iter`` and ``relax`` (ω) control the fixed point;
+    ``time_limit`` (seconds) the whole solve, checked between QPs; ``native`` sets
+    ``QP.settings`` attributes.
     """
     return solve_with(
         lambda qp, eps, mi: Inner(qp, eps, mi, native), lcp, backend="proxqp", tol=tol,
         max_iter=max_iter, warm_start=warm_start, formulation=formulation, accuracy=accuracy,
         relax=relax, outer_tol=outer_tol, outer_max_iter=outer_max_iter, polish=polish,
-        settings_key=(repr(sorted(native.items())),),
+        time_limit=time_limit, settings_key=(repr(sorted(native.items())),),
     )

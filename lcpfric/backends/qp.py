@@ -5,9 +5,10 @@ Every backend solves the same generic QP::
     min ½ xᵀ H x + gᵀ x   s.t.   A x = b,   l ≤ C x ≤ u,   lb ≤ x ≤ ub        (bounds may be ±∞)
 
 through an *inner solver*: an object built from a :class:`QP` that can ``update`` the vectors
-``g, b, l, u, lb, ub`` in place (the matrices never change) and ``solve()`` warm-started from
-its previous iterate, returning an :class:`InnerResult` whose ``y`` are the multipliers of
-``A x = b`` in the convention ``H x + g + Aᵀ y + (inequality terms) = 0``.
+``g, b, l, u, lb, ub`` in place (the matrices never change) and ``solve(time_limit)``
+warm-started from its previous iterate (``time_limit``: the seconds left, passed on as the
+solver's own time limit where it has one), returning an :class:`InnerResult` whose ``y`` are
+the multipliers of ``A x = b`` in the convention ``H x + g + Aᵀ y + (inequality terms) = 0``.
 
 Formulations (``formulation=``):
 
@@ -41,14 +42,21 @@ exactly.
 
 Both fixed points relax with ``F ← (1 − ω) F + ω F_QP`` (``relax=ω``; for saxce on ``s``) and
 stop when the mapped ``(w, z)`` passes the certificate at ``outer_tol``, or stall when its
-residual has not improved for :data:`STALL` iterations.
+certificate measure (``Residuals.relative``) has not improved for :data:`STALL` iterations.
 When the active set the iterates point to repeats, or at a stall, the LCP is solved on that
 basis (:func:`polish`, on by default) and accepted if it passes. The last QP's ``(F, q)`` is
 projected onto its own feasible set and mapped to the LCP variables (:func:`contact_point`)
 so that the library's certificate and the stepper apply unchanged.
 
-Options every QP backend takes (keyword): ``formulation`` (default ``"tresca"`` for a
-``ContactProblem`` with some μ > 0, else ``"direct"``); ``accuracy`` (a name of
+Limits. ``time_limit`` (seconds) sets a deadline: the fixed point stops between QPs once it
+has passed, and each inner solve gets the time left as its solver's own time limit where the
+solver has one (``Status.TIME_LIMIT``). A run that ends without a certified point (time or
+iteration limit, a failed inner QP, a stall) returns the best point it computed, the one
+with the smallest certificate measure. ``max_iter`` bounds each inner solve's iterations.
+
+Options every QP backend takes (keyword): ``time_limit`` (seconds, ``math.inf``: none);
+``formulation`` (default ``"tresca"`` for a ``ContactProblem`` with some μ > 0, else
+``"direct"``); ``accuracy`` (a name of
 :data:`ACCURACY`, else the inner tolerance is ``tol``); ``max_iter`` (the inner solver's
 iteration limit per QP); ``outer_tol`` (default ``max(tol, eps)``) and ``outer_max_iter``
 (200) for the fixed point; ``relax`` (ω, 1); ``polish`` (True); ``warm_start``: a previous

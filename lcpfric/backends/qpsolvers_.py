@@ -9,6 +9,13 @@ native objects and are the ones to time.
 
 Tolerances: :data:`TOLERANCES` says which native options carry ``eps`` for the solvers it
 knows; any other solver runs with its own defaults (``extras["tolerances"]`` says so).
+``max_iter`` goes to the option :data:`MAX_ITER_OPTION` names, the time left before the
+driver's deadline to the one :data:`TIME_OPTION` names (OSQP, Clarabel and HiGHS
+``time_limit``, SCS ``time_limit_secs``; ProxQP has none, and through qpsolvers not even
+its inner iteration limit can be set, so its outer one is :data:`PROXQP_MAX_ITER` and the
+deadline is checked between QPs only: use the dedicated ``proxqp`` backend, which bounds
+both and splits a QP to fit the time left); a solve that fails once that time is used up is
+:attr:`Status.TIME_LIMIT`.
 Exceptions that a solver raises through qpsolvers for a problem it rejects are reported as
 a status, not raised: OSQP's ``OSQPException`` (its nonconvexity error escapes qpsolvers:
 :attr:`Status.NONCONVEX`), qpsolvers' ``SolverError``/``ProblemError`` and the solvers'
@@ -17,6 +24,7 @@ a status, not raised: OSQP's ``OSQPException`` (its nonconvexity error escapes q
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -26,7 +34,18 @@ import scipy.sparse as sp
 from ..solution import BackendResult, Status
 from .qp import QP, InnerResult, solve_with
 
-__all__ = ["solve", "TOLERANCES"]
+__all__ = ["solve", "TOLERANCES", "TIME_OPTION", "MAX_ITER_OPTION"]
+
+# ProxQP through qpsolvers: no time limit, and its inner limit (1500 Newton steps per outer
+# iteration) cannot be passed. Measured through qpsolvers: the QPs of the test problems and
+# of Siconos fc2d 00000 … 00667 converge in ≤ 14 outer iterations, the layer scene's in ≤ 30;
+# on the unbounded first QP of fc2d 02020 (n = 4040) one call of 20 outer iterations takes
+# 28 s, of 30 261 s (the inner loops blow up as the penalties shrink on diverging iterates),
+# while calls of 10 warm-started from the previous one (penalties reset) take 4 s each. So a
+# QP is solved in calls of PROXQP_CHUNK outer iterations, each from the last one's (x, y,
+# z), up to PROXQP_MAX_ITER in all (the dedicated backend's limit) or the deadline.
+PROXQP_MAX_ITER = 100
+PROXQP_CHUNK = 15
 
 
 def _osqp(e):
@@ -40,7 +59,8 @@ TOLERANCES = {
     "clarabel": lambda e: dict(tol_gap_abs=max(e, 1e-10), tol_gap_rel=max(e, 1e-10),
                                tol_feas=max(e, 1e-10)),  # see lcpfric.backends.clarabel_
     "proxqp": lambda e: dict(eps_abs=max(e, 1e-12), eps_rel=0.0, check_duality_gap=True,
-                             eps_duality_gap_abs=max(e, 1e-12), eps_duality_gap_rel=0.0),
+                             eps_duality_gap_abs=max(e, 1e-12), eps_duality_gap_rel=0.0,
+                             max_iter=PROXQP_MAX_ITER),
     "scs": lambda e: dict(eps_abs=max(e, 1e-9), eps_rel=max(e, 1e-9), max_iters=200_000),
     # HiGHS regularizes the Hessian by 1e-7 by default: in the scaled QPs, whose Hessian
     # diagonal can be 4e-5 (the layer scene: diag(B) / ‖B‖∞), that moved the answer by 1e-7
@@ -51,7 +71,12 @@ TOLERANCES = {
 }
 _SPARSE = {"osqp", "clarabel", "scs", "highs"}  # solvers that want sparse matrices
 
-
+#: The native option that carries the time left (seconds), per solver.
+TIME_OPTION = {"osqp": "time_limit", "clarabel": "time_limit", "highs": "time_limit",
+               "scs": "time_limit_secs"}
+#: The native option that carries ``max_iter``, per solver.
+MAX_ITER_OPTION = {"osqp": "max_iter", "clarabel": "max_iter", "proxqp": "max_iter",
+                   "scs": "max_iters", "highs": "qp_iteration_limit"}
 def _rejections():
     """Exception types by which solvers reject a problem (looked up lazily)."""
     out = [qpsolvers.SolverError, qpsolvers.ProblemError, ValueError]
@@ -76,6 +101,8 @@ class Inner:
     def __init__(self, qp: QP, eps: float, max_iter: int | None, native: dict, solver: str):
         self.qp, self.solver = qp, solver
         self.opts = dict(TOLERANCES[solver](eps)) if solver in TOLERANCES else {}
+        if max_iter and solver in MAX_ITER_OPTION:
+            self.opts[MAX_ITER_OPTION[solver]] = int(max_iter)
         self.opts.update(native)
         self.n_eq = qp.A.shape[0]
         self.x = None
@@ -98,12 +125,49 @@ class Inner:
         ineq = (mat(G), h) if G.shape[0] else (None, None)
         return qpsolvers.Problem(self.H, q.g, *ineq, *eq, lb, ub)
 
-    def solve(self) -> InnerResult:
+    def _proxqp(self, problem, opts, deadline):
+        """ProxQP in calls of :data:`PROXQP_CHUNK` outer iterations, each warm-started from
+        the previous one's primal and dual values, until it stops for another reason, the
+        budget is spent or the deadline has passed. Returns the last solution, the Newton
+        steps in all and whether the deadline (not the budget) ended it."""
+        from proxsuite import proxqp
+
+        opts = dict(opts)
+        budget = int(opts.pop("max_iter", PROXQP_MAX_ITER))
+        done = steps = 0
+        x0, warm = self.x, {}
+        box = problem.lb is not None or problem.ub is not None
+        while True:
+            chunk = min(PROXQP_CHUNK, budget - done)
+            sol = qpsolvers.solve_problem(problem, "proxqp", initvals=x0, max_iter=chunk,
+                                          **opts, **warm)
+            info = sol.extras["info"]
+            steps += int(info.iter)
+            stopped = info.status == proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED
+            done += chunk if stopped else int(info.iter_ext)
+            finite = sol.x is not None and bool(np.all(np.isfinite(sol.x)))
+            if not stopped or done >= budget or not finite or time.perf_counter() >= deadline:
+                return sol, steps, stopped and done < budget
+            x0 = sol.x
+            z = np.concatenate([sol.z, sol.z_box]) if box else sol.z
+            warm = dict(z=z, initial_guess=proxqp.InitialGuess.WARM_START)
+            if self.n_eq:
+                warm["y"] = sol.y
+
+    def solve(self, time_limit: float = math.inf) -> InnerResult:
         n = self.qp.n
+        opts = self.opts
+        timed = math.isfinite(time_limit) and self.solver in TIME_OPTION
+        if timed:
+            opts = dict(opts, **{TIME_OPTION[self.solver]: float(time_limit)})
         t0 = time.perf_counter()
+        it, out_of_time = 0, False
         try:
-            sol = qpsolvers.solve_problem(self._problem(), self.solver, initvals=self.x,
-                                          **self.opts)
+            problem = self._problem()
+            if self.solver == "proxqp":
+                sol, it, out_of_time = self._proxqp(problem, opts, t0 + time_limit)
+            else:
+                sol = qpsolvers.solve_problem(problem, self.solver, initvals=self.x, **opts)
         except _rejections() as exc:
             t = time.perf_counter() - t0
             nonconvex = type(exc).__name__ == "OSQPException" and exc == _osqp_noncvx()
@@ -118,27 +182,32 @@ class Inner:
              else np.zeros(self.n_eq))
         if found:
             self.x = x
-        ex = sol.extras or {}
-        it = ex.get("iter") or ex.get("iterations") or 0
+        if not it:
+            ex = sol.extras if isinstance(sol.extras, dict) else {}
+            it = ex.get("iter") or ex.get("iterations") or 0
+            it = int(it) if np.isscalar(it) else 0
         native = "found" if found else "not found"
-        return InnerResult(x=x, y=y, status=Status.SOLVED if found else Status.NOT_CONVERGED,
-                           native=native, iterations=int(it) if np.isscalar(it) else 0,
+        status = Status.SOLVED if found else Status.NOT_CONVERGED
+        if not found and (out_of_time or (timed and t >= time_limit)):
+            status, native = Status.TIME_LIMIT, f"not found in the time left ({time_limit:.3g} s)"
+        return InnerResult(x=x, y=y, status=status, native=native, iterations=it,
                            solve_time=t)
 
 
-def solve(lcp, *, tol, max_iter=None, warm_start=None, solver: str, formulation=None,
-          accuracy=None, relax=1.0, outer_tol=None, outer_max_iter=200,
+def solve(lcp, *, tol, max_iter=None, warm_start=None, time_limit=math.inf, solver: str,
+          formulation=None, accuracy=None, relax=1.0, outer_tol=None, outer_max_iter=200,
           polish=True, **native) -> BackendResult:
     """Solve ``lcp`` with qpsolvers' ``solver`` on ``formulation``.
 
     ``solver`` is set by the registry from the backend name ``"qpsolvers:<solver>"``;
-    ``native`` goes to ``qpsolvers.solve_problem`` (the solver's own options).
+    ``time_limit`` (seconds) bounds the whole solve; ``native`` goes to
+    ``qpsolvers.solve_problem`` (the solver's own options).
     """
     result = solve_with(
         lambda qp, eps, mi: Inner(qp, eps, mi, native, solver), lcp,
         backend=f"qpsolvers:{solver}", tol=tol, max_iter=max_iter, warm_start=warm_start,
         formulation=formulation, accuracy=accuracy, relax=relax, outer_tol=outer_tol,
-        outer_max_iter=outer_max_iter, polish=polish,
+        outer_max_iter=outer_max_iter, polish=polish, time_limit=time_limit,
         settings_key=(repr(sorted(native.items())),),
     )
     result.extras["tolerances"] = ("translated" if solver in TOLERANCES
