@@ -1,4 +1,4 @@
-"""QP backends: time and work limits, the best point, invariance to units.
+"""QP backends: time and work limits, the best point, invariance to units, native options.
 
 Every check of an answer is computed here from the problem's data (forces mapped by hand,
 finite values, elapsed wall time); ``sol.found`` alone is never trusted.
@@ -15,7 +15,7 @@ import pytest
 from conftest import options_of, tol_of
 
 import lcpfric
-from lcpfric import LCP, Status
+from lcpfric import LCP, InputError, Status
 from lcpfric.backends.qp import InnerResult, Tresca, solve_with
 from lcpfric.testing import random_friction_problem
 
@@ -174,6 +174,27 @@ def test_proxqp_on_00727_stops_in_seconds(fc2d_00727):
     assert not sol.found and sol.status is Status.ITERATION_LIMIT
 
 
+def test_proxqp_splits_a_qp_to_fit_the_time_left(fc2d_00727):
+    """ProxQP has no time limit: the backend runs a QP in chunks of outer iterations that
+    fit the time left. The first QP of 00727 runs 0.5 s to its work limit (measured); with
+    0.1 s left it must stop at the deadline, reporting TIME_LIMIT, with a finite iterate."""
+    pytest.importorskip("proxsuite")
+    from lcpfric.backends.proxqp import Inner
+
+    lcp = fc2d_00727.lcp()
+    form = Tresca(lcp)
+    inner = Inner(form.qp(), 1e-10, None, {})
+    t0 = time.perf_counter()
+    res = inner.solve(time_limit=0.1)
+    elapsed = time.perf_counter() - t0
+    print(f"\n{res.status} after {elapsed:.2f} s, {res.iterations} Newton steps")
+    assert res.status is Status.TIME_LIMIT
+    assert np.all(np.isfinite(res.x))
+    # the chunk that straddles the deadline: at most one outer iteration, ≤ 101 Newton steps
+    # at ≤ 6 ms (measured at this size) ≈ 0.6 s, plus the first chunk's factorization
+    assert elapsed <= 0.1 + 1.0
+
+
 @pytest.mark.slow
 def test_every_qp_backend_on_00727_returns_within_its_time_limit(qp_backend, fc2d_00727):
     """Measured with the default limit: every backend fails the first QP (dual infeasible,
@@ -281,3 +302,83 @@ def test_plain_lcp_direct_does_not_depend_on_units(qp_backend, a):
     assert both.found == base.found == rhs.found
     assert np.max(np.abs(both.w - w0)) <= tol * size
     assert np.max(np.abs(rhs.w / a - w0)) <= tol * size
+
+
+# --------------------------------------------------------------------------- native options
+VALID = {  # one real setting of each solver, which must pass
+    "osqp": dict(sigma=1e-6),
+    "clarabel": dict(max_step_fraction=0.99),
+    "proxqp": dict(mu_update_factor=0.1),
+    "cvxpy": dict(verbose=False),
+    "qpsolvers:clarabel": dict(max_step_fraction=0.99),
+    "qpsolvers:highs": dict(presolve="on"),
+    "qpsolvers:osqp": dict(sigma=1e-6),
+    "qpsolvers:proxqp": dict(compute_preconditioner=True),
+    "qpsolvers:scs": dict(acceleration_lookback=10),
+}
+LISTED = {"osqp": "eps_abs", "clarabel": "tol_gap_abs", "proxqp": "max_iter_in",
+          "cvxpy": "tol_gap_abs", "qpsolvers:clarabel": "tol_gap_abs",
+          "qpsolvers:osqp": "eps_abs", "qpsolvers:proxqp": "eps_abs",
+          "qpsolvers:scs": "time_limit_secs"}  # a valid name the error message must list
+
+
+def test_unknown_native_option_is_an_input_error_naming_it(qp_backend):
+    prob = random_friction_problem(4, 0.3, seed=1)
+    with pytest.raises(InputError) as info:
+        lcpfric.solve(prob, qp_backend, foo_bar=1)
+    msg = str(info.value)
+    assert qp_backend in msg and "foo_bar" in msg
+    if qp_backend in LISTED:
+        assert LISTED[qp_backend] in msg
+    if qp_backend in VALID:  # a real setting still goes through, and the solve is right
+        sol = lcpfric.solve(prob, qp_backend, tol=tol_of(qp_backend).solve,
+                            **options_of(qp_backend), **VALID[qp_backend])
+        ref = lcpfric.solve(prob, "lemke")
+        if sol.found:
+            assert np.max(np.abs(forces(prob, sol) - forces(prob, ref))) <= \
+                tol_of(qp_backend).force * max(1.0, np.max(np.abs(forces(prob, ref))))
+        assert sol.found or qp_backend not in MUST_SOLVE
+
+
+@pytest.mark.parametrize("solver, good, bad", [
+    ("OSQP", dict(sigma=1e-6), dict(tol_gap_abs=1e-8)),  # a Clarabel name is not OSQP's
+    ("SCS", dict(acceleration_lookback=10), dict(eps_duality_gap_abs=1e-8)),
+    ("CLARABEL", dict(max_step_fraction=0.99), dict(eps_abs=1e-8)),
+])
+def test_cvxpy_checks_the_options_of_the_solver_it_calls(solver, good, bad):
+    pytest.importorskip("cvxpy")
+    if "cvxpy" not in lcpfric.available_backends():
+        pytest.skip("cvxpy backend not installed")
+    import cvxpy as cp
+
+    if solver not in cp.installed_solvers():
+        pytest.skip(f"cvxpy has no {solver} here")
+    prob = random_friction_problem(4, 0.3, seed=1)
+    with pytest.raises(InputError, match=f"{next(iter(bad))}.*{solver}"):
+        lcpfric.solve(prob, "cvxpy", solver=solver, **bad)
+    sol = lcpfric.solve(prob, "cvxpy", solver=solver, **good, time_limit=30.0)
+    assert finite_point(sol)
+
+
+def test_scs_settings_list_matches_the_installed_scs():
+    """SCS has no settings object to read: the list the backend checks against must be
+    what the installed SCS accepts (each name passed to a tiny SCS instance)."""
+    scs = pytest.importorskip("scs")
+    import scipy.sparse as sp
+
+    from lcpfric.backends.qpsolvers_ import SCS_SETTINGS
+
+    values = dict(verbose=False, normalize=True, scale=0.1, adaptive_scale=True,
+                  adaptive_diag_scale=True, rho_x=1e-6, max_iters=10, eps_abs=1e-4,
+                  eps_rel=1e-4, eps_infeas=1e-7, alpha=1.5, time_limit_secs=0.0,
+                  acceleration_lookback=10, acceleration_interval=10,
+                  acceleration_type_1=False, acceleration_regularization=1e-8,
+                  acceleration_relaxation=1.0, write_data_filename=None,
+                  log_csv_filename=None, linear_solver="auto")
+    assert set(values) == SCS_SETTINGS
+    data = dict(P=sp.csc_matrix(np.eye(1)), A=sp.csc_matrix(np.eye(1)), b=np.ones(1),
+                c=np.ones(1))
+    for name, value in values.items():
+        scs.SCS(dict(data), dict(l=1), **{"verbose": False, name: value})  # accepted
+    with pytest.raises(TypeError):
+        scs.SCS(dict(data), dict(l=1), verbose=False, foo_bar=1)  # what an unknown does

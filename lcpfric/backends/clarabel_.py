@@ -15,7 +15,8 @@ methods do not warm-start, so reuse saves the setup only.
 Tolerances: ``tol_gap_abs = tol_gap_rel = tol_feas = eps``, floored at 1e-10 (at 1e-11
 Clarabel was measured to stop with ``InsufficientProgress`` on an early iterate), and
 ``tol_ktratio = eps``; ``AlmostSolved`` counts as the solver's claim of success (the
-certificate decides). Native options are set on ``DefaultSettings``.
+certificate decides). Native options are set on ``DefaultSettings``, once checked against
+its attributes (an unknown one is an ``InputError``).
 
 Time limit: each solve gets the time left before the driver's deadline as Clarabel's
 ``time_limit`` (``MaxTime`` is :attr:`Status.TIME_LIMIT`).
@@ -23,6 +24,7 @@ Time limit: each solve gets the time left before the driver's deadline as Clarab
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 
@@ -31,9 +33,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..solution import BackendResult, Status
-from .qp import QP, InnerResult, solve_with
+from .qp import QP, InnerResult, check_native, public_settings, solve_with
 
-__all__ = ["solve"]
+__all__ = ["solve", "settings_names"]
 
 EPS_FLOOR = 1e-10
 
@@ -48,6 +50,12 @@ _STATUS = {
     "AlmostDualInfeasible": Status.INFEASIBLE,
     "InsufficientProgress": Status.NOT_CONVERGED,
 }
+
+
+@functools.cache
+def settings_names() -> frozenset[str]:
+    """The settable attributes of ``clarabel.DefaultSettings``."""
+    return frozenset(public_settings(clarabel.DefaultSettings()))
 
 
 class Inner:
@@ -127,8 +135,9 @@ def solve(lcp, *, tol, max_iter=None, warm_start=None, time_limit=math.inf, form
 
     ``max_iter`` limits Clarabel's iterations per QP; ``outer_tol``/``outer_max_iter`` and
     ``relax`` (ω) control the fixed point; ``time_limit`` (seconds) the whole solve;
-    ``native`` sets ``clarabel.DefaultSettings``.
+    ``native`` sets ``clarabel.DefaultSettings`` (checked against it first).
     """
+    check_native("clarabel", native, settings_names(), "clarabel.DefaultSettings")
     return solve_with(
         lambda qp, eps, mi: Inner(qp, eps, mi, native), lcp, backend="clarabel", tol=tol,
         max_iter=max_iter, warm_start=warm_start, formulation=formulation, accuracy=accuracy,

@@ -9,7 +9,10 @@ as :attr:`Status.NONCONVEX` before any solver runs, which is the point of a mode
 
 Tolerances: for Clarabel ``tol_gap_abs = tol_gap_rel = tol_feas = eps`` (floored at
 1e-10, see :mod:`lcpfric.backends.clarabel_`); for other solvers their defaults unless given
-natively. Native options go to ``Problem.solve``.
+natively. Native options go to ``Problem.solve``: cvxpy's own keywords (its ``solve``
+signature) and, for Clarabel, OSQP, SCS and HiGHS, the solver's settings, each checked
+against the solver (as in the dedicated backends) before anything is solved; an unknown one
+is an ``InputError``. Other solvers' options pass unchecked.
 
 Time limit: each solve gets the time left before the driver's deadline as the solver's own
 option (:data:`TIME_OPTION`); cvxpy reports a solver stopped by it as ``USER_LIMIT``, which
@@ -22,14 +25,17 @@ tests check the sign through the certificate, which fails at once if ``q`` has t
 
 from __future__ import annotations
 
+import functools
+import inspect
 import math
 import time
 
 import cvxpy as cp
 import numpy as np
 
+from ..errors import InputError
 from ..solution import BackendResult, Status
-from .qp import QP, InnerResult, NonConvex, solve_with
+from .qp import QP, InnerResult, NonConvex, check_native, solve_with
 
 __all__ = ["solve", "TIME_OPTION"]
 
@@ -47,6 +53,52 @@ _STATUS = {
 TIME_OPTION = {cp.CLARABEL: "time_limit", cp.OSQP: "time_limit", cp.SCS: "time_limit_secs",
                cp.HIGHS: "time_limit"}
 _MAX_ITER_OPTION = {cp.CLARABEL: "max_iter", cp.OSQP: "max_iter", cp.SCS: "max_iters"}
+
+
+@functools.cache
+def _cvxpy_keywords() -> frozenset[str]:
+    """``Problem.solve``'s own keywords (those of the default solve method)."""
+    try:
+        params = inspect.signature(cp.Problem._solve).parameters
+    except (AttributeError, TypeError, ValueError):
+        return frozenset({"warm_start", "verbose", "ignore_dpp", "canon_backend",
+                          "enforce_dpp"})
+    return frozenset(p for p, v in params.items()
+                     if v.kind is v.POSITIONAL_OR_KEYWORD and p not in ("self", "solver"))
+
+
+def _solver_settings(solver: str):
+    """The settings of cvxpy's ``solver`` as the solver itself lists them (plus what
+    cvxpy's interface takes for it), or None when this backend cannot list them."""
+    if solver == cp.CLARABEL:
+        from .clarabel_ import settings_names
+
+        return settings_names() | {"use_quad_obj", "accept_unknown"}
+    if solver == cp.OSQP:
+        from .osqp_ import settings_names
+
+        return settings_names() | {"use_quad_obj"}
+    if solver == cp.SCS:
+        from .qpsolvers_ import SCS_SETTINGS
+
+        return SCS_SETTINGS | {"use_quad_obj", "use_indirect", "eps"}
+    return None
+
+
+def _check(native: dict) -> None:
+    solver = native.get("solver", cp.CLARABEL)
+    opts = {k: v for k, v in native.items() if k != "solver" and k not in _cvxpy_keywords()}
+    if solver == cp.HIGHS:
+        from .qpsolvers_ import _highs_knows
+
+        bad = sorted(k for k in opts if not _highs_knows(k))
+        if bad:
+            raise InputError(f"backend 'cvxpy': unknown option(s) {bad}: neither cvxpy's "
+                             f"solve keywords {sorted(_cvxpy_keywords())} nor HiGHS options")
+        return
+    valid = _solver_settings(solver)
+    if valid is not None:
+        check_native("cvxpy", opts, valid | _cvxpy_keywords(), f"cvxpy with {solver}")
 
 
 class Inner:
@@ -151,8 +203,10 @@ def solve(lcp, *, tol, max_iter=None, warm_start=None, time_limit=math.inf, form
     """Solve ``lcp`` with a cvxpy model of ``formulation`` (see :mod:`lcpfric.backends.qp`).
 
     ``solver=`` (native) picks cvxpy's solver (default Clarabel); other native options go to
-    ``Problem.solve``; ``time_limit`` (seconds) bounds the whole solve.
+    ``Problem.solve`` (checked first, see the module docstring); ``time_limit`` (seconds)
+    bounds the whole solve.
     """
+    _check(native)
     return solve_with(
         lambda qp, eps, mi: Inner(qp, eps, mi, native), lcp, backend="cvxpy", tol=tol,
         max_iter=max_iter, warm_start=warm_start, formulation=formulation, accuracy=accuracy,

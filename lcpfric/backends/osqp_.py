@@ -12,7 +12,9 @@ like 1/eps; below that OSQP rarely terminates) and always with solution polishin
 solves the KKT system of the identified active set and so reaches near machine precision when
 the active set is right. A nonconvex QP (``direct`` at μ > 0) makes OSQP's setup raise
 ``OSQPException(OSQP_NONCVX_ERROR)``, or its solve report ``non convex``: both are reported as
-:attr:`Status.NONCONVEX`. Native options pass through to ``OSQP.setup``.
+:attr:`Status.NONCONVEX`. Native options pass through to ``OSQP.setup``, once checked against
+OSQP's settings object (:func:`settings_names`): an unknown one is an ``InputError`` here,
+not OSQP's bare ``ValueError``.
 
 Time limit: each solve gets the time left before the driver's deadline as OSQP's own
 ``time_limit`` (seconds, checked every ADMM iteration; ``OSQP_TIME_LIMIT_REACHED`` is
@@ -21,6 +23,7 @@ Time limit: each solve gets the time left before the driver's deadline as OSQP's
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 
@@ -30,9 +33,9 @@ import scipy.sparse as sp
 from osqp.interface import OSQPException, SolverError, SolverStatus
 
 from ..solution import BackendResult, Status
-from .qp import QP, InnerResult, NonConvex, solve_with
+from .qp import QP, InnerResult, NonConvex, check_native, solve_with
 
-__all__ = ["solve"]
+__all__ = ["solve", "settings_names"]
 
 EPS_FLOOR = 1e-9
 NO_LIMIT = 1e10  # OSQP's own default time_limit (it must be a positive number)
@@ -48,6 +51,15 @@ _STATUS = {
     SolverStatus.OSQP_DUAL_INFEASIBLE_INACCURATE: Status.INFEASIBLE,
     SolverStatus.OSQP_NON_CVX: Status.NONCONVEX,
 }
+
+
+@functools.cache
+def settings_names() -> frozenset[str]:
+    """What ``OSQP.setup`` accepts: the fields of its settings object (the list
+    ``OSQP.update_settings`` checks against) and the names it translates itself."""
+    fields = {k for k in osqp.OSQP().ext.OSQPSettings.__dict__ if not k.startswith("_")}
+    return frozenset(fields | {"polish", "warm_start", "rho", "solver_type",
+                               "cg_preconditioner"})
 
 
 class Inner:
@@ -112,8 +124,9 @@ def solve(lcp, *, tol, max_iter=None, warm_start=None, time_limit=math.inf, form
 
     ``max_iter`` limits OSQP's ADMM iterations per QP; ``outer_tol``/``outer_max_iter`` and
     ``relax`` (ω) control the fixed point; ``time_limit`` (seconds) the whole solve;
-    ``native`` goes to ``OSQP.setup``.
+    ``native`` goes to ``OSQP.setup`` (checked against its settings first).
     """
+    check_native("osqp", native, settings_names(), "OSQP")
     return solve_with(
         lambda qp, eps, mi: Inner(qp, eps, mi, native), lcp, backend="osqp", tol=tol,
         max_iter=max_iter, warm_start=warm_start, formulation=formulation, accuracy=accuracy,

@@ -22,7 +22,8 @@ Two traps of proxsuite 0.8, both guarded here:
 Tolerances: ``eps_abs = eps`` (floored at 1e-12), ``eps_rel = 0``, duality gap
 ``eps_duality_gap_abs = eps``. A warm-started solve that fails is retried once cold (if time
 is left). ``PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE`` counts as a claim of success (the
-certificate decides). Native options are set on ``QP.settings``.
+certificate decides). Native options are set on ``QP.settings``, once checked against the
+attributes of ``proxqp.Settings`` (an unknown one is an ``InputError``).
 
 Work limits. ProxQP 0.8 has no time limit, and its native limits (``max_iter = 10⁴`` outer
 augmented-Lagrangian iterations, each with up to ``max_iter_in = 1500`` semi-smooth Newton
@@ -39,6 +40,7 @@ the native ``max_iter_in`` override them. The time limit is checked between QPs 
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 
@@ -46,9 +48,9 @@ import numpy as np
 from proxsuite import proxqp
 
 from ..solution import BackendResult, Status
-from .qp import QP, InnerResult, solve_with
+from .qp import QP, InnerResult, check_native, public_settings, solve_with
 
-__all__ = ["solve", "MAX_ITER", "MAX_ITER_IN"]
+__all__ = ["solve", "settings_names", "MAX_ITER", "MAX_ITER_IN"]
 
 EPS_FLOOR = 1e-12
 MAX_ITER = 100  # outer (augmented-Lagrangian) iterations per QP: see the module docstring
@@ -62,6 +64,12 @@ _STATUS = {
     _OUT.PROXQP_PRIMAL_INFEASIBLE: Status.INFEASIBLE,
     _OUT.PROXQP_DUAL_INFEASIBLE: Status.INFEASIBLE,
 }
+
+
+@functools.cache
+def settings_names() -> frozenset[str]:
+    """The settable attributes of ``proxqp.Settings``."""
+    return frozenset(public_settings(proxqp.Settings()))
 
 
 class Inner:
@@ -190,8 +198,9 @@ def solve(lcp, *, tol, max_iter=None, warm_start=None, time_limit=math.inf, form
     ones are ``max_iter_in``, default :data:`MAX_ITER_IN`, a native option);
     ``outer_tol``/``outer_max_iter`` and ``relax`` (ω) control the fixed point;
     ``time_limit`` (seconds) the whole solve, checked between QPs; ``native`` sets
-    ``QP.settings`` attributes.
+    ``QP.settings`` attributes (checked against ``proxqp.Settings`` first).
     """
+    check_native("proxqp", native, settings_names(), "proxqp.Settings")
     return solve_with(
         lambda qp, eps, mi: Inner(qp, eps, mi, native), lcp, backend="proxqp", tol=tol,
         max_iter=max_iter, warm_start=warm_start, formulation=formulation, accuracy=accuracy,

@@ -63,6 +63,9 @@ iteration limit per QP); ``outer_tol`` (default ``max(tol, eps)``) and ``outer_m
 ``Solution`` of the same backend reuses its native solver (``Solution.factor`` carries it,
 so the reuse is explicit and nothing is cached behind the caller's back); any other
 ``Solution`` of the same LCP size seeds the fixed point (``P`` for Tresca, ``s`` for saxce).
+Anything else is a native option of the backend's solver, checked against the solver's own
+settings before it is passed on (:func:`check_native`: an unknown one is an ``InputError``
+naming it and the valid ones).
 """
 
 from __future__ import annotations
@@ -76,7 +79,8 @@ from ..lcp import LCP
 from ..solution import Status
 
 __all__ = ["QP", "InnerResult", "QPState", "NonConvex", "ACCURACY", "FORMULATIONS", "solve_with",
-           "contact_point", "project_cone", "Scales", "contact_scales", "lcp_scaling"]
+           "contact_point", "project_cone", "Scales", "contact_scales", "lcp_scaling",
+           "check_native", "public_settings", "BACKEND_OPTIONS"]
 
 #: Named accuracy settings: the inner solvers' tolerance (absolute and relative, each
 #: backend translating it into its own options). ``None`` means "derived from ``tol``".
@@ -148,6 +152,32 @@ class NonConvex(Exception):
     def __init__(self, message: str, native: str):
         super().__init__(message)
         self.native = native
+
+
+# --------------------------------------------------------------------------- native options
+#: The keyword options every QP backend takes itself (the rest are its solver's settings).
+BACKEND_OPTIONS = ("tol", "max_iter", "warm_start", "time_limit", "formulation", "accuracy",
+                   "relax", "outer_tol", "outer_max_iter", "polish")
+
+
+def check_native(backend: str, native: dict, valid, solver: str | None = None) -> None:
+    """Contract item 3: every native option must be a setting of the solver (``valid``, read
+    from the solver's own settings object where it has one), checked before anything is
+    passed on; an unknown one raises :class:`~lcpfric.InputError` naming it and the valid
+    ones. ``valid = None`` (a solver whose settings cannot be listed) passes everything."""
+    if valid is None:
+        return
+    unknown = sorted(set(native) - set(valid))
+    if unknown:
+        raise InputError(
+            f"backend {backend!r}: unknown option(s) {unknown}: not settings of "
+            f"{solver or backend} (its settings: {sorted(valid)}; the backend's own options: "
+            f"{list(BACKEND_OPTIONS)})")
+
+
+def public_settings(obj) -> set[str]:
+    """The settable attributes of a solver's settings object (public, not methods)."""
+    return {a for a in dir(obj) if not a.startswith("_") and not callable(getattr(obj, a))}
 
 
 # --------------------------------------------------------------------------- units

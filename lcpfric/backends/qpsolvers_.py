@@ -16,6 +16,11 @@ its inner iteration limit can be set, so its outer one is :data:`PROXQP_MAX_ITER
 deadline is checked between QPs only: use the dedicated ``proxqp`` backend, which bounds
 both and splits a QP to fit the time left); a solve that fails once that time is used up is
 :attr:`Status.TIME_LIMIT`.
+
+Native options: for the solvers named in :func:`settings_names` each is checked against
+the solver's own settings (OSQP's and Clarabel's settings objects, ProxQP's ``dense.solve``
+signature, HiGHS' option table, SCS' documented keywords) before anything is called; an
+unknown one is an ``InputError``. Options of other solvers pass through unchecked.
 Exceptions that a solver raises through qpsolvers for a problem it rejects are reported as
 a status, not raised: OSQP's ``OSQPException`` (its nonconvexity error escapes qpsolvers:
 :attr:`Status.NONCONVEX`), qpsolvers' ``SolverError``/``ProblemError`` and the solvers'
@@ -24,17 +29,20 @@ a status, not raised: OSQP's ``OSQPException`` (its nonconvexity error escapes q
 
 from __future__ import annotations
 
+import functools
 import math
+import re
 import time
 
 import numpy as np
 import qpsolvers
 import scipy.sparse as sp
 
+from ..errors import InputError
 from ..solution import BackendResult, Status
-from .qp import QP, InnerResult, solve_with
+from .qp import QP, InnerResult, check_native, solve_with
 
-__all__ = ["solve", "TOLERANCES", "TIME_OPTION", "MAX_ITER_OPTION"]
+__all__ = ["solve", "TOLERANCES", "TIME_OPTION", "MAX_ITER_OPTION", "settings_names"]
 
 # ProxQP through qpsolvers: no time limit, and its inner limit (1500 Newton steps per outer
 # iteration) cannot be passed. Measured through qpsolvers: the QPs of the test problems and
@@ -77,6 +85,68 @@ TIME_OPTION = {"osqp": "time_limit", "clarabel": "time_limit", "highs": "time_li
 #: The native option that carries ``max_iter``, per solver.
 MAX_ITER_OPTION = {"osqp": "max_iter", "clarabel": "max_iter", "proxqp": "max_iter",
                    "scs": "max_iters", "highs": "qp_iteration_limit"}
+#: SCS 3.x's keyword settings (its C extension has no settings object to read; every name
+#: is checked against the installed SCS by the tests).
+SCS_SETTINGS = frozenset({
+    "verbose", "normalize", "scale", "adaptive_scale", "adaptive_diag_scale", "rho_x",
+    "max_iters", "eps_abs", "eps_rel", "eps_infeas", "alpha", "time_limit_secs",
+    "acceleration_lookback", "acceleration_interval", "acceleration_type_1",
+    "acceleration_regularization", "acceleration_relaxation", "write_data_filename",
+    "log_csv_filename", "linear_solver"})
+_PROXQP_DATA = {"H", "g", "A", "b", "C", "l", "u", "l_box", "u_box", "x"}  # passed by qpsolvers
+
+
+@functools.cache
+def settings_names(solver: str):
+    """The native options qpsolvers' ``solver`` accepts, read from the solver itself, or
+    None for a solver this backend cannot list (its options pass unchecked; HiGHS is
+    checked name by name instead, :func:`_highs_knows`)."""
+    if solver == "osqp":
+        from .osqp_ import settings_names as osqp_names
+
+        return osqp_names() | {"verbose", "raise_error"}
+    if solver == "clarabel":
+        from .clarabel_ import settings_names as clarabel_names
+
+        return clarabel_names()
+    if solver == "proxqp":
+        from proxsuite import proxqp
+
+        sig = getattr(proxqp.dense.solve, "__nb_signature__", None)
+        if not sig:
+            return None
+        names = set()
+        for overload in sig:
+            names |= set(re.findall(r"[(,]\s*(\w+)\s*:", overload[0]))
+        return frozenset(names - _PROXQP_DATA | {"verbose", "backend"}) if names else None
+    if solver == "scs":
+        return SCS_SETTINGS
+    return None
+
+
+def _highs_knows(name: str) -> bool:
+    import highspy
+
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)  # no "unknown option" line on the console
+    return h.getOptionType(name)[0] == highspy.HighsStatus.kOk
+
+
+def _check(solver: str, native: dict) -> None:
+    label = f"qpsolvers:{solver}"
+    if solver == "highs":
+        import highspy  # noqa: F401  (qpsolvers lists highs only when it imports)
+
+        bad = sorted(k for k in native if k != "verbose" and not _highs_knows(k))
+        if bad:
+            raise InputError(f"backend {label!r}: unknown option(s) {bad}: not options of "
+                             "HiGHS (Highs.getOptionType does not know them; its options are "
+                             "listed at https://ergo-code.github.io/HiGHS/stable/options/"
+                             "definitions/)")
+        return
+    check_native(label, native, settings_names(solver), solver)
+
+
 def _rejections():
     """Exception types by which solvers reject a problem (looked up lazily)."""
     out = [qpsolvers.SolverError, qpsolvers.ProblemError, ValueError]
@@ -201,8 +271,9 @@ def solve(lcp, *, tol, max_iter=None, warm_start=None, time_limit=math.inf, solv
 
     ``solver`` is set by the registry from the backend name ``"qpsolvers:<solver>"``;
     ``time_limit`` (seconds) bounds the whole solve; ``native`` goes to
-    ``qpsolvers.solve_problem`` (the solver's own options).
+    ``qpsolvers.solve_problem`` (the solver's own options, checked first where it can be).
     """
+    _check(solver, native)
     result = solve_with(
         lambda qp, eps, mi: Inner(qp, eps, mi, native, solver), lcp,
         backend=f"qpsolvers:{solver}", tol=tol, max_iter=max_iter, warm_start=warm_start,
