@@ -40,8 +40,9 @@ def _solve(args) -> int:
     print(sol.summary())
     if hasattr(obj, "forces") and sol.found:
         f = obj.forces(sol)
-        closed = f.P > args.tol * max(1.0, float(np.abs(f.P).max()))
-        slipping = closed & (np.abs(f.D_T) > args.tol * max(1.0, float(np.abs(f.D_T).max())))
+        c = sol.residuals.contact  # the problem's force and displacement scales
+        closed = f.P > args.tol * c.force
+        slipping = closed & (np.abs(f.D_T) > args.tol * c.displacement)
         print(f"contacts closed {int(closed.sum())}, slipping {int(slipping.sum())}, "
               f"open {int((~closed).sum())}; total normal force {f.P.sum():.6g}")
     return 0 if sol.found else 1

@@ -187,7 +187,7 @@ class ContactProblem:
         if m:
             A = np.vstack([self.A_n, self.A_t])
             sv = np.linalg.svd(A, compute_uv=False)
-            if sv.size == 0 or sv[-1] <= 1e-12 * max(1.0, sv[0]):
+            if sv.size == 0 or sv[-1] <= 1e-12 * sv[0]:
                 _, _, vt = np.linalg.svd(A)
                 raise ModelError(
                     "rigid-body unknowns: a rigid motion moves no contact node, so the body "

@@ -124,12 +124,17 @@ def complementary_bases(lcp: LCP, *, cond: float = 1e12):
 
 def enumerate_lcp(lcp: LCP, *, tol: float = 1e-9) -> list[tuple[np.ndarray, np.ndarray]]:
     """Every complementary basic solution ``(w, z)`` of a small LCP (n ≤ 14): the bases
-    of :func:`complementary_bases` with ``x ≥ −tol·scale``."""
+    of :func:`complementary_bases` whose basic values are ``≥ −tol`` times their largest, each
+    in the LCP's equilibrated units (:mod:`lcpfric.scaling`: the same in any units)."""
     if lcp.n > 14:
         raise InputError(f"lcp: enumeration is for n ≤ 14, got n = {lcp.n}")
-    scale = max(1.0, float(np.max(np.abs(lcp.r))))
-    return [lcp.point_from_basis(basis, np.maximum(x, 0.0))
-            for basis, x in complementary_bases(lcp) if np.min(x) >= -tol * scale]
+    out = []
+    for basis, x in complementary_bases(lcp):  # each basic value against its own scale
+        unit = np.where(basis, lcp.equilibration.dw, lcp.equilibration.dz)
+        lvl = max(float(np.max(np.abs(x) / unit)), 1e-300)
+        if np.min(x / unit) >= -tol * lvl:
+            out.append(lcp.point_from_basis(basis, np.maximum(x, 0.0)))
+    return out
 
 
 @contextlib.contextmanager
