@@ -151,11 +151,18 @@ def test_tables(paper):
 # bases reproduces Lemke's loads to the certificate scale (≤ 1e-7): 1e-6. SCS stops at a
 # coarser residual; 1e-2 still keeps the order of the closest events (0.03 apart here).
 DLAMBDA = {"qpsolvers:scs": 1e-2}
-# Measured failure (the backend's, not the scene's): through qpsolvers (a new Clarabel
-# solver per QP, no warm start) the Tresca fixed point does not converge in 200 QPs at a
-# segment end. Native clarabel, cvxpy and HiGHS pass since the converged QP point is
-# polished onto its active set.
-FAILS = {"qpsolvers:clarabel": "Tresca fixed point: no convergence in 200 QPs"}
+# Measured failures (the backends', not the scene's), each a SolveFailed, not a wrong answer:
+# through qpsolvers (a new Clarabel solver per QP, no warm start) the Tresca fixed point does
+# not converge at a segment end. Native Clarabel (and cvxpy, which hands the same QPs to it)
+# stall at A (λ = 2.353) with the slip zone's end nodes 14-17 off the cone's edge: forces
+# 3.6e-4 from Lemke's, a certificate measure of 6.4e-7 > 1e-8, and the basis the iterates
+# point to is not the exact one, so the polish cannot land (the natural residual that used
+# to certify was 9e-9 there). OSQP, ProxQP and HiGHS pass, their points polished.
+FAILS = {
+    "qpsolvers:clarabel": "Tresca fixed point: no convergence at a segment end",
+    "clarabel": "Tresca fixed point stalls at A with forces 3.6e-4 off (measure 6.4e-7)",
+    "cvxpy": "the same QPs as clarabel: stalls at A (measure 6.4e-7)",
+}
 
 
 def test_qp_backends_reproduce_lemkes_events(paper, qp_backend, request):
