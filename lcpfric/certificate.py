@@ -162,9 +162,11 @@ class Residuals:
 
 def _ratio(a: np.ndarray, scale: np.ndarray) -> np.ndarray:
     """``a / scale`` with ``0 / 0 = 0`` and ``x / 0 = ±inf``."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        out = a / scale
-    out[a == 0] = 0.0
+    out = np.zeros(np.shape(a))
+    ok = np.asarray(scale) > 0
+    np.divide(a, scale, out=out, where=ok)
+    zero = ~ok & (a != 0)
+    out[zero] = np.copysign(np.inf, a[zero])
     return out
 
 

@@ -312,10 +312,11 @@ class ContactProblem:
         force = max(float(np.abs(f.P).max()), float(np.abs(f.S_T).max()), data)
         disp = flex * force
 
-        def rel(a, scale):
-            with np.errstate(divide="ignore", invalid="ignore"):
-                out = np.maximum(a, 0.0) / scale
-            out[~(a > 0)] = 0.0
+        def rel(a, scale):  # max(a, 0) / scale with 0 / 0 = 0 and x / 0 = inf
+            out = np.zeros(np.shape(a))
+            pos, ok = a > 0, np.asarray(scale) > 0
+            np.divide(a, scale, out=out, where=pos & ok)
+            out[pos & ~ok] = np.inf
             return out
 
         P, S, Dn, DT = f.P, f.S_T, f.D_n, f.D_T

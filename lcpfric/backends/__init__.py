@@ -23,6 +23,7 @@ A callable passed as ``backend`` is used as the backend function itself (the esc
 
 from __future__ import annotations
 
+import functools
 import importlib
 import importlib.util
 import inspect
@@ -136,30 +137,36 @@ def _check_time_limit(time_limit, n: int) -> float:
     return t
 
 
+@functools.lru_cache(maxsize=256)
+def _signature(fn) -> tuple[frozenset, bool, tuple]:
+    """``(names, takes **kwargs, keyword-only options)`` of a backend function (cached: an
+    inspection costs 0.1 ms, as much as a warm re-solve of a small problem)."""
+    try:
+        params = inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return frozenset(), True, ()
+    var = any(p.kind is p.VAR_KEYWORD for p in params.values())
+    options = tuple(sorted(p for p, v in params.items() if v.kind is v.KEYWORD_ONLY
+                           and p not in ("tol", "max_iter", "warm_start", "time_limit")))
+    return frozenset(params), var, options
+
+
 def _accepts(fn, name: str) -> bool:
     """Whether ``fn`` names the keyword ``name`` in its signature."""
-    try:
-        return name in inspect.signature(fn).parameters
-    except (TypeError, ValueError):
-        return False
+    return name in _signature(fn)[0]
 
 
 def _check_native(fn, label: str, native: dict) -> None:
     """Options a backend function names explicitly are checked here (a typo gets an
     InputError naming it and the valid ones); a backend that forwards ``**native`` to its
     solver checks them itself (contract item 3)."""
-    try:
-        params = inspect.signature(fn).parameters
-    except (TypeError, ValueError):
+    names, var, options = _signature(fn)
+    if var:
         return
-    if any(p.kind is p.VAR_KEYWORD for p in params.values()):
-        return
-    unknown = sorted(set(native) - set(params))
+    unknown = sorted(set(native) - names)
     if unknown:
-        valid = sorted(p for p, v in params.items() if v.kind is v.KEYWORD_ONLY
-                       and p not in ("tol", "max_iter", "warm_start", "time_limit"))
         raise InputError(f"backend {label!r}: unknown option(s) {unknown}; its options are "
-                         f"{valid}")
+                         f"{list(options)}")
 
 
 def solve(

@@ -210,8 +210,12 @@ def solve(
     return _result(lcp, sc, B, status, it, msg, extras, t0)
 
 
-_SPLIT_FROM = 200  # n from which independent sub-problems are solved one by one
-_SPLIT_GAIN = 0.9  # … when the largest is at most this fraction of n
+# independent sub-problems are solved one by one from this n, when the largest is at most
+# this fraction of n (a pivot costs O(p²), so then at least 4× less per pivot; below, the
+# per-part overhead (~0.5 ms) and the lost warm-start factor cost more: measured on the
+# Siconos fc2d problems, 00071 (n = 267, largest part 47 %) 2× slower split)
+_SPLIT_FROM = 500
+_SPLIT_GAIN = 0.5
 
 
 def _parts(lcp: LCP):
