@@ -56,7 +56,7 @@ def _start_on(lcp0, basis, g, w0, z0, length, tol, factor=None, scales=None):
     else:
         (dx,) = basic_values(lcp0, basis, g, factor=factor)
     mask = signed_mask(lcp0, basis)
-    eq = lcp0.equilibration
+    eq = lcp0.units
     h_ev, idx = ratio_test(x0, dx, mask, unit=np.where(basis, eq.dw, eq.dz))
     zw, zz = zero_tolerance(lcp0, _ZERO, scales)
     if idx is not None and (x0[idx] <= (zw[idx] if basis[idx] else zz[idx])

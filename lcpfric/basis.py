@@ -61,7 +61,7 @@ class _Base:
 
     def __init__(self, lcp, basis: np.ndarray):
         self.lcp, self.M, self.basis = lcp, lcp.M, basis
-        eq = lcp.equilibration
+        eq = lcp.units
         self.dz, self.dw = eq.dz, eq.dw
         self.X, self.Z = np.flatnonzero(basis), np.flatnonzero(~basis)
         self.MZX = self._scaled(self.Z, self.X)

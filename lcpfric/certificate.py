@@ -9,14 +9,17 @@ absolute terms. Two scales, both of which change with the units exactly as ``z``
 do:
 
 * the **problem's scales** ``s_z = σ d_z`` of each row and ``s_w = σ d_w`` of each column:
-  ``d_z``, ``d_w`` the covariant equilibration of ``M`` (:mod:`lcpfric.scaling`) and ``σ``,
-  per connected component of ``M``, the size of the claimed solution ``max |w_j| / d_w,j``
-  in those units, kept between ``10⁻⁴`` and 1 times the size of the data
-  ``max |r_i| / d_z,i``. A solution is often much smaller than the data suggest (a row of
-  many terms, such as the equilibrium of a body on k nodes, carries k forces: 25 times on
-  Example 1); a claimed solution can make the scale smaller than the data's, never larger,
-  and not by more than ``10⁴`` (below that its size is taken for the round-off of a zero
-  solution, whose entries would otherwise be judged against themselves);
+  ``d_z``, ``d_w`` the units of the LCP's rows and columns (:attr:`LCP.units`: for an LCP
+  of a :class:`~lcpfric.ContactProblem` the physical ones, a force unit for forces and each
+  node's flexibility for its displacements; for any other LCP the covariant equilibration
+  of ``M``, :mod:`lcpfric.scaling`) and ``σ``, per connected component, the size of the
+  claimed solution ``max |w_j| / d_w,j`` in those units, kept between ``10⁻⁴`` and 1 times
+  the size of the data ``max |r_i| / d_z,i``. A solution is often much smaller than the
+  data suggest (a row of many terms, such as the equilibrium of a body on k nodes, carries
+  k forces: 178 times on Example 1); a claimed solution can make the scale smaller than the
+  data's, never larger, and not by more than ``10⁴`` (below that its size is taken for the
+  round-off of a zero solution, whose entries would otherwise be judged against
+  themselves);
 * the **row's own terms** ``T_i = Σ_j |M_ij| |w_j| + |r_i|`` (Oettli & Prager): a value of
   ``z_i`` below ``tol·T_i`` is what perturbing every entry of row ``i`` of ``M`` and ``r`` by
   a relative ``tol`` can produce, so it is zero as far as the data can tell.
@@ -35,8 +38,9 @@ row is small against that row's scale (then zeroing it is a perturbation of the 
 ``relative`` is their maximum, and ``found`` means ``relative ≤ tol``: the point is, within
 a relative ``tol`` of every entry of the data or of the problem's own scales, an exact
 solution. There is no absolute floor, so the decision is the same in any units: scaling a
-problem and its claimed solution by any positive row, column or overall factors changes
-these numbers by round-off only (the equilibration is covariant to 1e-12).
+problem and its claimed solution by any positive row, column or overall factors (a
+contact problem: any change of the units of force and length) changes these numbers by
+round-off only (the equilibration is covariant to 1e-12).
 
 For an LCP built by a :class:`~lcpfric.ContactProblem` the contact conditions are checked as
 well, node by node in physical terms (:class:`ContactResiduals`: ``P ≥ 0``, ``|S_T| ≤ μP``,

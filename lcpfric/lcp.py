@@ -172,6 +172,17 @@ class LCP:
         return eq
 
     @property
+    def units(self) -> Equilibration:
+        """The units in which values of this LCP are judged (:mod:`lcpfric.certificate`)
+        and in which the stepper compares them: the physical ones of its
+        :class:`~lcpfric.ContactProblem` (:meth:`~lcpfric.ContactProblem.units`), else the
+        covariant equilibration of ``M``."""
+        u = getattr(self.problem, "units", None)
+        if u is not None and self.blocks is not None and self.blocks == self.problem.blocks:
+            return u()
+        return self.equilibration
+
+    @property
     def components(self) -> tuple[int, np.ndarray]:
         """``(count, label)``: the independent sub-problems of this LCP
         (:func:`lcpfric.scaling.lcp_components`)."""
@@ -183,7 +194,7 @@ class LCP:
     def scales(self, w=None) -> Scales:
         """This problem's scales of ``z`` and ``w`` for the data ``r`` and, if given, a
         claimed solution ``w`` (:mod:`lcpfric.certificate`)."""
-        return problem_scales(self.equilibration, self.r,
+        return problem_scales(self.units, self.r,
                               None if w is None else np.asarray(w, dtype=float))
 
     def _wz(self, w, z):
@@ -205,13 +216,13 @@ class LCP:
         """Residuals of ``w`` (and ``z``; by default ``z = M w + r``), as defined in
         :mod:`lcpfric.certificate`."""
         w, z = self._wz(w, z)
-        return certificate.residuals(self.M, self.r, self.equilibration, w, z, self._contact())
+        return certificate.residuals(self.M, self.r, self.units, w, z, self._contact())
 
     def passes(self, w, z=None, tol: float = 1e-10) -> bool:
         """``residuals(w, z).passes(tol)``, decided with one product with ``M`` where the
         answer is clear (:func:`lcpfric.certificate.passes`)."""
         w, z = self._wz(w, z)
-        return certificate.passes(self.M, self.r, self.equilibration, w, z, tol,
+        return certificate.passes(self.M, self.r, self.units, w, z, tol,
                                   self._contact())
 
     def basis_matrix(self, basis) -> np.ndarray:

@@ -289,6 +289,38 @@ class ContactProblem:
         return Forces(P=P, S_T=Tp - self.mu * P, D_n=Dn, D_T=DTp - DTm, q=q,
                       T_plus=Tp, T_minus=Tm, D_T_plus=DTp, D_T_minus=DTm)
 
+    def units(self):
+        """Physical units of the LCP's rows and columns (:class:`lcpfric.scaling.
+        Equilibration`), for a force unit of 1: forces (``P``, ``T+``; rows ``T−``) 1, the
+        displacements at node i (``D_T−``; rows ``D_n``, ``D_T+``) its flexibility
+        ``b_i = max(B_nn,ii, B_tt,ii)``, a rigid-body unknown ``q_j`` the largest ``b``
+        over its largest ``|A_ij|``, and its equilibrium rows that ``|A_ij|`` (force times
+        ``A``). All of one kind share one unit, whatever the matrix's pattern: one
+        component. A change of the force or length unit changes them as it changes the
+        quantities, which is what the certificate and the stepper need of their scales
+        (:mod:`lcpfric.certificate`); the matrix's own equilibration (Curtis–Reid) can
+        spread the units of nodes of one kind over orders of magnitude where the
+        flexibility decays along a chain of nodes."""
+        from .scaling import Equilibration
+
+        cached = self.__dict__.get("_units")
+        if cached is not None:
+            return cached
+        k, m = self.k, self.m
+        b = np.maximum(np.abs(np.diag(self.B_nn)), np.abs(np.diag(self.B_tt)))
+        top = float(b.max())
+        b = np.where(b > 0, b, top if top > 0 else 1.0)
+        a = (np.maximum(np.abs(self.A_n), np.abs(self.A_t)).max(axis=0) if m
+             else np.zeros(0))
+        a = np.where(a > 0, a, 1.0)
+        ones = np.ones(k)
+        dw = np.concatenate([ones, ones, b, b.max() / a, b.max() / a])
+        dz = np.concatenate([b, b, ones, a, a])
+        n = 3 * k + 2 * m
+        eq = Equilibration(dz, dw, np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64), 1)
+        self.__dict__["_units"] = eq  # a cache (the frozen problem's data never change)
+        return eq
+
     def contact_residuals(self, w, z, r) -> ContactResiduals:
         """The contact conditions of ``(w, z)`` (an increment LCP with right-hand side
         ``r``), node by node in physical terms (:mod:`lcpfric.certificate`).

@@ -130,7 +130,7 @@ def rate_solutions(lcp, w, z, g, *, tol: float = 1e-9, max_combinations: int = 2
     bits3 = _BITS[combos].reshape(len(combos), J3.size)  # each combination's basis on J3
     vary = (bits3 != base[J3]).any(axis=0)
     J, bits = J3[vary], bits3[:, vary]  # only the pairs some combination exchanges
-    eq = lcp.equilibration
+    eq = lcp.units
     y = T = None
     if F is not None:
         y, T = F.scaled_direction(g), F.toggled(J)

@@ -92,7 +92,7 @@ class _Run:
 
     def scales(self, lcp, w):
         """The scales the zero tests at the state ``w`` take (:func:`_data_level`)."""
-        return problem_scales(lcp.equilibration, lcp.r, w, level=self.level)
+        return problem_scales(lcp.units, lcp.r, w, level=self.level)
 
     def factor_for(self, lcp, basis):
         """A :class:`~lcpfric.basis.BasisFactor` of ``basis``, updated from the last one."""
@@ -172,7 +172,7 @@ def _data_level(problem, history):
     no force and no gap has no scale of its own; the whole problem has, in any units."""
     span = float(np.abs(history.knots).max())
     base = problem.lcp()
-    return rhs_level(base.equilibration, np.abs(base.r) + span * np.abs(problem.load_direction()))
+    return rhs_level(base.units, np.abs(base.r) + span * np.abs(problem.load_direction()))
 
 
 def _with_changes(steps):

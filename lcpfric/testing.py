@@ -130,7 +130,7 @@ def enumerate_lcp(lcp: LCP, *, tol: float = 1e-9) -> list[tuple[np.ndarray, np.n
         raise InputError(f"lcp: enumeration is for n ≤ 14, got n = {lcp.n}")
     out = []
     for basis, x in complementary_bases(lcp):  # each basic value against its own scale
-        unit = np.where(basis, lcp.equilibration.dw, lcp.equilibration.dz)
+        unit = np.where(basis, lcp.units.dw, lcp.units.dz)
         lvl = max(float(np.max(np.abs(x) / unit)), 1e-300)
         if np.min(x / unit) >= -tol * lvl:
             out.append(lcp.point_from_basis(basis, np.maximum(x, 0.0)))
