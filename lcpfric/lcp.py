@@ -14,7 +14,7 @@ import numpy as np
 from . import certificate
 from .certificate import Residuals, Scales, problem_scales
 from .errors import InputError
-from .scaling import Equilibration, equilibrate, lcp_components
+from .scaling import Equilibration, equilibrate, lcp_components, max_normalized
 
 __all__ = ["LCP", "Blocks", "Residuals", "as_matrix", "as_vector"]
 
@@ -181,6 +181,21 @@ class LCP:
         if u is not None and self.blocks is not None and self.blocks == self.problem.blocks:
             return u()
         return self.equilibration
+
+    @property
+    def pivot_units(self) -> Equilibration:
+        """The units the Lemke backend pivots in: :attr:`units` with every row's and
+        column's largest entry brought to 1 (:func:`lcpfric.scaling.max_normalized`; for
+        a plain LCP that is its equilibration itself), and the components of ``M``."""
+        u = self._shared.get("pivot_units")
+        if u is None:
+            units = self.units
+            u = (self.equilibration if units is self.equilibration
+                 else max_normalized(units, self.M))
+            eq = self.equilibration
+            u = Equilibration(u.dz, u.dw, eq.row_comp, eq.col_comp, eq.n_comp, eq.iterations)
+            self._shared["pivot_units"] = u
+        return u
 
     @property
     def components(self) -> tuple[int, np.ndarray]:

@@ -43,7 +43,8 @@ import scipy.sparse as sp
 import scipy.sparse.csgraph as csgraph
 import scipy.sparse.linalg as spla
 
-__all__ = ["Equilibration", "equilibrate", "rhs_level", "solution_level", "lcp_components"]
+__all__ = ["Equilibration", "equilibrate", "max_normalized", "rhs_level", "solution_level",
+           "lcp_components"]
 
 _CG_RTOL = 1e-12  # relative residual of the Curtis–Reid normal equations
 _CG_MAXITER = 200  # measured: 13–20 iterations on friction LCPs of n = 60 … 6000
@@ -213,6 +214,20 @@ def equilibrate(M) -> Equilibration:
         cmax = L.max(axis=0)
     gam = np.where(np.isfinite(cmax), gam - cmax, gam)
     return Equilibration(np.exp2(rho), np.exp2(gam), row_comp, col_comp, n_comp, its)
+
+
+def max_normalized(eq: Equilibration, M: np.ndarray) -> Equilibration:
+    """``eq`` followed by one max-norm pass over ``M̃`` (rows, then columns: every row's and
+    column's largest entry 1): a continuous function of the scaled matrix, so units that
+    change with a change of units keep doing so."""
+    A = np.abs(eq.scaled(M))
+    rmax = A.max(axis=1)
+    rmax[rmax == 0] = 1.0
+    A /= rmax[:, None]
+    cmax = A.max(axis=0)
+    cmax[cmax == 0] = 1.0
+    return Equilibration(eq.dz * rmax, eq.dw / cmax, eq.row_comp, eq.col_comp, eq.n_comp,
+                         eq.iterations)
 
 
 def solution_level(eq: Equilibration, w: np.ndarray) -> np.ndarray:

@@ -23,11 +23,12 @@ Rules that matter on the LCPs of eq. (43):
   records what was tried.
 * **Invariant to units** (``scale=True``). Positive diagonal scalings keep complementarity;
   the LCP of (43) in physical units mixes flexibilities ~1/E with the O(1) entries of the
-  friction cone and the rigid-body rows. The backend pivots on ``M̃ = D_z⁻¹ M D_w`` with the
-  covariant equilibration of :mod:`lcpfric.scaling` (the same scales the certificate uses),
-  and the right-hand side of each connected component of ``M`` normalised to
-  ``max |r̃| = 1``: the scaled problem, hence every pivot, tie and feasibility tolerance
-  below, is the same in any units (to the equilibration's 1e-12), and the covering vector
+  friction cone and the rigid-body rows. The backend pivots on ``M̃ = D_z⁻¹ M D_w`` in
+  :attr:`LCP.pivot_units <lcpfric.LCP.pivot_units>` (the physical units of a contact
+  problem, the covariant equilibration of :mod:`lcpfric.scaling` for another LCP, with
+  every row's and column's largest entry 1), and the right-hand side of each connected
+  component of ``M`` normalised to ``max |r̃| = 1``: the scaled problem, hence every pivot,
+  tie and feasibility tolerance below, is the same in any units, and the covering vector
   is ``d̃ = 1`` in these units.
 
 Representation (:mod:`lcpfric.backends._pivoting`). With ``X`` the basic variables whose
@@ -247,7 +248,7 @@ def _sub_blocks(lcp: LCP, I: np.ndarray):
 def _by_parts(lcp: LCP, parts, t0, opts, options):
     """Each independent sub-problem solved on its own (cold, or from a crash basis), the
     answers put together; the first part that fails gives the status."""
-    eq = lcp.equilibration
+    eq, pu = lcp.equilibration, lcp.pivot_units
     n = lcp.n
     w = np.zeros(n)
     basis = np.zeros(n, dtype=bool)
@@ -261,6 +262,7 @@ def _by_parts(lcp: LCP, parts, t0, opts, options):
             break
         sub = LCP(lcp.M[np.ix_(I, I)], lcp.r[I], blocks=_sub_blocks(lcp, I))
         sub._shared["equilibration"] = eq.restricted(I)  # the same scales, not a new fit
+        sub._shared["pivot_units"] = pu.restricted(I)
         res = solve(sub, tol=opts["tol"], max_iter=opts["cap_iter"], time_limit=left,
                     **options)
         w[I] = res.w
@@ -291,7 +293,7 @@ def _systems(lcp: LCP, basis, factor, scale: bool, mixed: bool, use_crash: bool,
             _Scaled(fs.M, lcp.r[keep] / fs.dz, fs.dw, fs.dz, fs.keep, fs.free), lcp
         ), _reduce(basis, fs, blocks), factor, None, None
     if scale:
-        eq = lcp.equilibration
+        eq = lcp.pivot_units
         full = normalized(_Scaled(eq.scaled(lcp.M), lcp.r / eq.dz, eq.dw, eq.dz), lcp)
     else:
         full = _Scaled(lcp.M, lcp.r, np.ones(n), np.ones(n))
