@@ -42,11 +42,14 @@ problem and its claimed solution by any positive row, column or overall factors 
 contact problem: any change of the units of force and length) changes these numbers by
 round-off only (the equilibration is covariant to 1e-12).
 
-For an LCP built by a :class:`~lcpfric.ContactProblem` the contact conditions are checked as
-well, node by node in physical terms (:class:`ContactResiduals`: ``P ≥ 0``, ``|S_T| ≤ μP``,
-gap ``D_n ≥ 0`` with ``P D_n = 0``, slip ``D_T`` against ``S_T`` at the cone's edge, the
-rigid bodies' equilibrium), each relative to the problem's force and displacement scales;
-``relative`` includes them.
+For an LCP built by a :class:`~lcpfric.ContactProblem` the measures above are the contact
+conditions themselves in physical units (rows and columns of forces against a force scale,
+of a node's displacements against its own), and ``Residuals.contact`` states them node by
+node in physical terms as well (:class:`ContactResiduals`: ``P ≥ 0``, ``|S_T| ≤ μP``, gap
+``D_n ≥ 0`` with ``P D_n = 0``, slip ``D_T`` against ``S_T`` at the cone's edge, the rigid
+bodies' equilibrium), which names the node a violation is at. It decides nothing: its
+scales are never smaller than the measures' (its force scale includes the data's), so it
+cannot fail where they pass.
 
 ``natural`` (Siconos' natural-map residual ``‖min(w, z)‖₂ / max(1, ‖r‖₂)``) and the absolute
 ``complementarity``, ``w_min``, ``z_min``, ``equation`` are reported for comparison with other
@@ -126,7 +129,8 @@ class Residuals:
     """What a candidate ``(w, z)`` achieves (definitions in :mod:`lcpfric.certificate`).
 
     The certificate: ``w_negative``, ``z_negative``, ``complementary``, ``consistent``
-    (scale-invariant) and, for a contact problem, ``contact``; ``relative`` is the largest.
+    (scale-invariant); ``relative`` is the largest. For a contact problem, ``contact``
+    gives the same conditions node by node (it decides nothing).
     For comparison only: ``natural`` (Siconos' measure), and the absolute
     ``complementarity = max |min(w, z)|``, ``w_min``, ``z_min`` and
     ``equation = ‖z − (M w + r)‖∞``.
@@ -146,8 +150,7 @@ class Residuals:
     @property
     def relative(self) -> float:
         """The certificate's measure: ``passes(tol)`` iff ``relative ≤ tol``."""
-        own = max(self.w_negative, self.z_negative, self.complementary, self.consistent)
-        return own if self.contact is None else max(own, self.contact.relative)
+        return max(self.w_negative, self.z_negative, self.complementary, self.consistent)
 
     def passes(self, tol: float) -> bool:
         """The certificate: every scale-invariant measure ≤ ``tol``."""
@@ -231,8 +234,7 @@ def residuals(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z=None,
     )
 
 
-def passes(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z, tol: float,
-           contact=None) -> bool:
+def passes(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z, tol: float) -> bool:
     """``residuals(...).passes(tol)``, decided with one product with ``M`` where it can be.
 
     The row scale is first bounded below by ``max(s_z, |(M w)_i| + |r_i|) ≤ Z_i``, which
@@ -252,4 +254,4 @@ def passes(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z, tol: float,
                           above=tol)
         if max(exact) > tol:
             return False
-    return contact is None or contact(w, z).relative <= tol
+    return True

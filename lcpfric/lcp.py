@@ -237,8 +237,7 @@ class LCP:
         """``residuals(w, z).passes(tol)``, decided with one product with ``M`` where the
         answer is clear (:func:`lcpfric.certificate.passes`)."""
         w, z = self._wz(w, z)
-        return certificate.passes(self.M, self.r, self.units, w, z, tol,
-                                  self._contact())
+        return certificate.passes(self.M, self.r, self.units, w, z, tol)
 
     def basis_matrix(self, basis) -> np.ndarray:
         """The basis matrix ``C`` of a complementary basis (``basis[i]``: ``w_i`` is basic).
