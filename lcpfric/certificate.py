@@ -65,7 +65,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Residuals", "ContactResiduals", "Scales", "problem_scales", "residuals", "passes"]
+__all__ = ["Residuals", "ContactResiduals", "Scales", "problem_scales", "residuals", "passes",
+           "check"]
 
 _SOLUTION_BELOW_DATA = 1e-4  # how much smaller than the data's a solution's scale may be
 
@@ -240,10 +241,15 @@ def passes(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z, tol: float) -> bo
     The row scale is first bounded below by ``max(s_z, |(M w)_i| + |r_i|) ≤ Z_i``, which
     bounds every measure above; only where such a bound exceeds ``tol`` are the exact row
     scales (and, for ``w``, the exact effects) computed. The decision is the exact one."""
+    return check(M, r, eq, w, z, tol)[0]
+
+
+def check(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z, tol: float):
+    """``(passes, M w + r)``: :func:`passes` and the ``z`` it computed on the way."""
     zc = M @ w + r
     z = zc if z is None else z
     if not (np.all(np.isfinite(w)) and np.all(np.isfinite(z))):
-        return False
+        return False, zc
     scales = problem_scales(eq, r, w)
     Zlo = np.maximum(scales.z_floor, np.abs(zc - r) + np.abs(r))
     bound = _measures(w, z, zc, Zlo, scales,
@@ -253,5 +259,5 @@ def passes(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z, tol: float) -> bo
         exact = _measures(w, z, zc, Z, scales, lambda J: _effect(np.abs(M[:, J]), w[J], Z),
                           above=tol)
         if max(exact) > tol:
-            return False
-    return True
+            return False, zc
+    return True, zc

@@ -236,8 +236,12 @@ class LCP:
     def passes(self, w, z=None, tol: float = 1e-10) -> bool:
         """``residuals(w, z).passes(tol)``, decided with one product with ``M`` where the
         answer is clear (:func:`lcpfric.certificate.passes`)."""
+        return self.check(w, z, tol)[0]
+
+    def check(self, w, z=None, tol: float = 1e-10) -> tuple[bool, np.ndarray]:
+        """``(passes(w, z, tol), M w + r)``: the decision and the ``z`` it computed."""
         w, z = self._wz(w, z)
-        return certificate.passes(self.M, self.r, self.units, w, z, tol)
+        return certificate.check(self.M, self.r, self.units, w, z, tol)
 
     def basis_matrix(self, basis) -> np.ndarray:
         """The basis matrix ``C`` of a complementary basis (``basis[i]``: ``w_i`` is basic).

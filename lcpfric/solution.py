@@ -111,12 +111,37 @@ class Solution:
         )
 
 
+class _Deferred:
+    """A solution's :class:`~lcpfric.Residuals`, computed when first read: ``found`` is
+    decided by the exact but cheaper test (:meth:`LCP.passes`, one product with ``M``
+    where the answer is clear), the full report (four more passes over ``M``) only when
+    someone looks at it. Reads as the Residuals it stands for."""
+
+    __slots__ = ("_make", "_value")
+
+    def __init__(self, make):
+        self._make, self._value = make, None
+
+    def _get(self) -> Residuals:
+        if self._value is None:
+            self._value = self._make()
+            self._make = None
+        return self._value
+
+    def __getattr__(self, name):
+        return getattr(self._get(), name)
+
+    def __repr__(self) -> str:
+        return repr(self._get())
+
+
 def certify(lcp: LCP, result: BackendResult, *, tol: float, backend: str = "") -> Solution:
     """Decide ``found`` from the residuals ``result`` achieves on ``lcp``."""
     w = np.asarray(result.w, dtype=float)
-    z = lcp.M @ w + lcp.r if result.z is None else np.asarray(result.z, dtype=float)
-    res: Residuals = lcp.residuals(w, z)
-    found = res.passes(tol)
+    given = None if result.z is None else np.asarray(result.z, dtype=float)
+    found, zc = lcp.check(w, given, tol)
+    z = zc if given is None else given
+    res = _Deferred(lambda: lcp.residuals(w, given))
     extras = dict(result.extras)
     extras.setdefault("backend_status", result.status.value)
     if found:
