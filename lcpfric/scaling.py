@@ -230,22 +230,23 @@ def max_normalized(eq: Equilibration, M: np.ndarray) -> Equilibration:
                          eq.iterations)
 
 
+def _level(values: np.ndarray, unit: np.ndarray, comp: np.ndarray, n_comp: int) -> np.ndarray:
+    """The largest ``|values| / unit`` per component."""
+    if n_comp == 1:
+        return np.array([float(np.max(np.abs(values) / unit))])
+    lvl = np.zeros(n_comp)
+    np.maximum.at(lvl, comp, np.abs(values) / unit)
+    return lvl
+
+
 def solution_level(eq: Equilibration, w: np.ndarray) -> np.ndarray:
     """The size of ``w`` per component: the largest ``|w_j| / d_w,j`` over its columns."""
-    if eq.n_comp == 1:
-        return np.array([float(np.max(np.abs(w) / eq.dw))])
-    lvl = np.zeros(eq.n_comp)
-    np.maximum.at(lvl, eq.col_comp, np.abs(w) / eq.dw)
-    return lvl
+    return _level(w, eq.dw, eq.col_comp, eq.n_comp)
 
 
 def rhs_level(eq: Equilibration, r: np.ndarray) -> np.ndarray:
     """``σ`` per component: the largest ``|r_i| / d_z,i`` over its rows (0 where none)."""
-    if eq.n_comp == 1:
-        return np.array([float(np.max(np.abs(r) / eq.dz))])
-    lvl = np.zeros(eq.n_comp)
-    np.maximum.at(lvl, eq.row_comp, np.abs(r) / eq.dz)
-    return lvl
+    return _level(r, eq.dz, eq.row_comp, eq.n_comp)
 
 
 def lcp_components(eq: Equilibration) -> tuple[int, np.ndarray]:

@@ -19,6 +19,7 @@ import textwrap
 
 import numpy as np
 import pytest
+from test_lemke import friction  # the random friction LCPs in which cases 3 were found
 
 import lcpfric
 from lcpfric import LCP, ContactProblem, InputError, Status, follow, solve, springs
@@ -36,21 +37,6 @@ def violation(M, r, w, *, z=None):
     return max(0.0, -z.min() / s, -w.min() / W,
                float(np.max(np.minimum(np.maximum(w, 0) / W, np.maximum(z, 0) / s))),
                float(np.abs(z - zc).max()) / s)
-
-
-def friction(k, m, seed):
-    """The random friction LCP of eq. (43) in which the cases below were found."""
-    rng = np.random.default_rng(seed)
-    L = rng.standard_normal((2 * k, 2 * k))
-    B = L @ L.T / (2 * k) + 0.1 * np.eye(2 * k)
-    mu = rng.uniform(0, 1, k)
-    kw = dict(B_nn=B[:k, :k], B_nt=B[:k, k:], B_tn=B[k:, :k], B_tt=B[k:, k:], mu=mu,
-              beta=rng.uniform(-1, 0.3, k), F_t=rng.standard_normal(k))
-    if m:
-        A_n, A_t = rng.uniform(0.5, 1.5, (k, m)), 0.3 * rng.standard_normal((k, m))
-        P, S = rng.uniform(0, 1, k), rng.uniform(-1, 1, k) * mu * rng.uniform(0, 1, k)
-        kw.update(A_n=A_n, A_t=A_t, HF=-(A_n.T @ P + A_t.T @ S) * rng.uniform(0.5, 1.5))
-    return ContactProblem(**kw)
 
 
 # 1 ------------------------------------------------------------------------------------
