@@ -177,6 +177,9 @@ class LCP:
         and in which the stepper compares them: the physical ones of its
         :class:`~lcpfric.ContactProblem` (:meth:`~lcpfric.ContactProblem.units`), else the
         covariant equilibration of ``M``."""
+        given = self._shared.get("units")  # e.g. an independent part of a larger LCP's
+        if given is not None:
+            return given
         u = getattr(self.problem, "units", None)
         if u is not None and self.blocks is not None and self.blocks == self.problem.blocks:
             return u()

@@ -263,6 +263,7 @@ def _by_parts(lcp: LCP, parts, t0, opts, options):
         sub = LCP(lcp.M[np.ix_(I, I)], lcp.r[I], blocks=_sub_blocks(lcp, I))
         sub._shared["equilibration"] = eq.restricted(I)  # the same scales, not a new fit
         sub._shared["pivot_units"] = pu.restricted(I)
+        sub._shared["units"] = lcp.units.restricted(I)  # judged in the whole one's units
         res = solve(sub, tol=opts["tol"], max_iter=opts["cap_iter"], time_limit=left,
                     **options)
         w[I] = res.w
