@@ -1,7 +1,7 @@
 """Every Siconos test problem with every installed backend: status, residual, pivots, time.
 
 Run: ``lcpfric study siconos_suite [--executor processes]`` (Lemke on every file; the
-6060-unknown granular one takes about half a minute), or ``python studies/siconos_suite.py
+6060-unknown granular one takes about 2 s, as 572 independent parts), or ``python studies/siconos_suite.py
 [--backends lemke clarabel ...] [--skip-large] [--tol 1e-10]`` for another grid. The study
 engine (:mod:`lcpfric.study`) appends each case to ``studies/results/siconos_suite.jsonl``
 as it finishes and skips the cases already there, so an interrupted run resumes; a case that
@@ -39,23 +39,28 @@ def run_case(case: dict) -> dict:
     t0 = time.perf_counter()
     s = lcpfric.solve(lcp, case["backend"], tol=case["tol"])
     return dict(n=lcp.n, found=s.found, solve_status=s.status.value,
-                natural=s.residuals.natural, iterations=str(s.iterations),
+                relative=s.residuals.relative, natural=s.residuals.natural,
+                iterations=str(s.iterations),
                 solve_seconds=time.perf_counter() - t0)
 
 
 def report(df) -> str:
     lines = ["# Siconos test problems", "",
              "`lcpfric study siconos_suite` (rows in `siconos_suite.csv`; a case that raised "
-             "shows its error)", "",
-             "| file | n | backend | tol | found | status | natural | iterations | s |",
-             "|" + "---|" * 9]
+             "shows its error). *certificate*: the largest relative violation "
+             "(`lcpfric/certificate.py`; found iff ≤ tol); *natural*: Siconos' own measure, "
+             "for comparison.", "",
+             "| file | n | backend | tol | found | status | certificate | natural | iterations "
+             "| s |",
+             "|" + "---|" * 10]
     for r in df.sort_values(["kind", "file", "backend"]).to_dict("records"):
         if r["status"] != "ok":
             lines.append(f"| {r['file']} | | {r['backend']} | {r['tol']:g} | False | "
-                         f"error: {r['error']} | | | |")
+                         f"error: {r['error']} | | | | |")
             continue
         lines.append(f"| {r['file']} | {int(r['n'])} | {r['backend']} | {r['tol']:g} | "
-                     f"{r['found']} | {r['solve_status']} | {r['natural']:.3e} | "
+                     f"{r['found']} | {r['solve_status']} | {r['relative']:.1e} | "
+                     f"{r['natural']:.3e} | "
                      f"{r['iterations']} | {r['solve_seconds']:.4f} |")
     return "\n".join(lines) + "\n"
 

@@ -22,11 +22,9 @@ LEMKE_LIMIT = {
 }
 LCP_FILES = sorted(p.stem for p in (DATA / "lcp").glob("*.dat")) if DATA.is_dir() else []
 # The 2020-contact granular flow (n = 6060; its W is printed with 6 digits, smallest
-# eigenvalue −3.9e-3 of 1.7e4) takes about half a minute: marked slow.
-FC2D_FILES = [
-    pytest.param(p.stem, marks=pytest.mark.slow) if "02020" in p.stem else p.stem
-    for p in sorted((DATA / "fc2d").glob("*.dat"))
-] if DATA.is_dir() else []
+# eigenvalue −3.9e-3 of 1.7e4) decomposes into 572 independent parts (the largest n = 789),
+# solved one by one in about 2 s.
+FC2D_FILES = sorted(p.stem for p in (DATA / "fc2d").glob("*.dat")) if DATA.is_dir() else []
 
 
 @pytest.mark.parametrize("name", LCP_FILES)
