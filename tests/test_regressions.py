@@ -228,7 +228,7 @@ def test_round_off_sized_siconos_problem_is_solved_in_its_own_scale():
 # limits ---------------------------------------------------------------------------------
 def test_lemke_and_follow_stop_at_their_time_limits():
     """Every solve is bounded: Lemke from w = 0 on Murty's example with the covering vector
-    1 needs 2ⁿ pivots (2²⁰ here, minutes); a limit of 0.2 s stops it with TIME_LIMIT and
+    1 needs 2ⁿ pivots (2²⁰ here, about 30 s); a limit of 0.2 s stops it with TIME_LIMIT and
     its last point (the bound of 2 s is 10× the limit, for a busy machine). A path stops at
     its own limit, recorded or raised, with the steps made before it kept."""
     import time
@@ -238,7 +238,8 @@ def test_lemke_and_follow_stop_at_their_time_limits():
     n = 20
     M = np.eye(n) + 2 * np.tril(np.ones((n, n)), -1)
     t0 = time.perf_counter()
-    s = solve(LCP(M, -np.ones(n)), crash_start=False, covering=np.ones(n), time_limit=0.2)
+    s = solve(LCP(M, -np.ones(n)), crash_start=False, covering=np.ones(n), time_limit=0.2,
+              max_iter=10**7)  # not the work limit (1000 pivots here): the time
     assert time.perf_counter() - t0 < 2.0
     assert not s.found and s.status is Status.TIME_LIMIT and s.iterations > 0
     assert np.all(np.isfinite(s.w))
