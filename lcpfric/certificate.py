@@ -65,6 +65,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .scaling import rhs_level, solution_level
+
 __all__ = ["Residuals", "ContactResiduals", "Scales", "problem_scales", "residuals", "passes",
            "check"]
 
@@ -84,8 +86,6 @@ def problem_scales(eq, r: np.ndarray, w: np.ndarray | None = None,
                    level: np.ndarray | None = None) -> Scales:
     """The problem's scales for the data ``r`` and the claimed solution ``w`` (module
     docstring); ``level`` replaces the data's level (:func:`lcpfric.scaling.rhs_level`)."""
-    from .scaling import rhs_level, solution_level
-
     lvl = rhs_level(eq, r) if level is None else level
     if w is not None:
         lvl = np.clip(solution_level(eq, w), _SOLUTION_BELOW_DATA * lvl, lvl)

@@ -192,11 +192,12 @@ class LCP:
         a plain LCP that is its equilibration itself), and the components of ``M``."""
         u = self._shared.get("pivot_units")
         if u is None:
-            units = self.units
-            u = (self.equilibration if units is self.equilibration
-                 else max_normalized(units, self.M))
-            eq = self.equilibration
-            u = Equilibration(u.dz, u.dw, eq.row_comp, eq.col_comp, eq.n_comp, eq.iterations)
+            eq, units = self.equilibration, self.units
+            if units is not eq:  # physical units, with the matrix's components
+                u = max_normalized(units, self.M)
+                u = Equilibration(u.dz, u.dw, eq.row_comp, eq.col_comp, eq.n_comp)
+            else:
+                u = eq
             self._shared["pivot_units"] = u
         return u
 

@@ -44,7 +44,7 @@ import scipy.sparse.csgraph as csgraph
 import scipy.sparse.linalg as spla
 
 __all__ = ["Equilibration", "equilibrate", "max_normalized", "rhs_level", "solution_level",
-           "lcp_components"]
+           "component_max", "lcp_components"]
 
 _CG_RTOL = 1e-12  # relative residual of the Curtis–Reid normal equations
 _CG_MAXITER = 200  # measured: 13–20 iterations on friction LCPs of n = 60 … 6000
@@ -230,23 +230,24 @@ def max_normalized(eq: Equilibration, M: np.ndarray) -> Equilibration:
                          eq.iterations)
 
 
-def _level(values: np.ndarray, unit: np.ndarray, comp: np.ndarray, n_comp: int) -> np.ndarray:
-    """The largest ``|values| / unit`` per component."""
+def component_max(values: np.ndarray, comp: np.ndarray, n_comp: int) -> np.ndarray:
+    """The largest ``|values|`` per component (``comp``: each entry's label; 0 where a
+    component has none)."""
     if n_comp == 1:
-        return np.array([float(np.max(np.abs(values) / unit))])
+        return np.array([float(np.max(np.abs(values), initial=0.0))])
     lvl = np.zeros(n_comp)
-    np.maximum.at(lvl, comp, np.abs(values) / unit)
+    np.maximum.at(lvl, comp, np.abs(values))
     return lvl
 
 
 def solution_level(eq: Equilibration, w: np.ndarray) -> np.ndarray:
     """The size of ``w`` per component: the largest ``|w_j| / d_w,j`` over its columns."""
-    return _level(w, eq.dw, eq.col_comp, eq.n_comp)
+    return component_max(w / eq.dw, eq.col_comp, eq.n_comp)
 
 
 def rhs_level(eq: Equilibration, r: np.ndarray) -> np.ndarray:
     """``σ`` per component: the largest ``|r_i| / d_z,i`` over its rows (0 where none)."""
-    return _level(r, eq.dz, eq.row_comp, eq.n_comp)
+    return component_max(r / eq.dz, eq.row_comp, eq.n_comp)
 
 
 def lcp_components(eq: Equilibration) -> tuple[int, np.ndarray]:

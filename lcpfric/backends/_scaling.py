@@ -8,6 +8,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..lcp import LCP
+from ..scaling import component_max
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,8 +69,7 @@ def normalized(sc: _Scaled, lcp: LCP) -> _Scaled:
     eq = lcp.equilibration
     rows = eq.row_comp if sc.keep is None else eq.row_comp[sc.keep]
     cols = eq.col_comp if sc.keep is None else eq.col_comp[sc.keep]
-    lvl = np.zeros(eq.n_comp)
-    np.maximum.at(lvl, rows, np.abs(sc.r))
+    lvl = component_max(sc.r, rows, eq.n_comp)
     lvl[~(lvl > 0)] = 1.0
     return _Scaled(sc.M, sc.r / lvl[rows], sc.dw * lvl[cols], sc.dz * lvl[rows], sc.keep,
                    sc.free)
