@@ -12,14 +12,37 @@ triangle, silently changes the problem). The native solver is kept and updated i
 rebuilt when that set changes (the first Tresca iterate has no slip bound). Interior-point
 methods do not warm-start, so reuse saves the setup only.
 
-Tolerances: ``tol_gap_abs = tol_gap_rel = tol_feas = eps``, floored at 1e-10 (at 1e-11
-Clarabel was measured to stop with ``InsufficientProgress`` on an early iterate), and
-``tol_ktratio = eps``; ``AlmostSolved`` counts as the solver's claim of success (the
-certificate decides). Native options are set on ``DefaultSettings``, once checked against
-its attributes (an unknown one is an ``InputError``).
+Tolerances (:mod:`lcpfric.backends.native`): ``tol_gap_abs = tol_gap_rel = tol_feas =
+tol_ktratio = eps``, floored at 1e-10 (at 1e-11 Clarabel was measured to stop with
+``InsufficientProgress`` on an early iterate); ``AlmostSolved`` counts as the solver's claim
+of success (the certificate decides).
 
 Time limit: each solve gets the time left before the driver's deadline as Clarabel's
 ``time_limit`` (``MaxTime`` is :attr:`Status.TIME_LIMIT`).
+
+Native options are set on ``DefaultSettings``, once checked against its attributes (an
+unknown one is an ``InputError``). The ones that matter most (defaults: lcpfric's where it
+sets them, else Clarabel's; `all settings
+<https://clarabel.org/stable/api_settings/>`__):
+
+===============================  =====  ====================  ==================================
+name                             type   default               meaning
+===============================  =====  ====================  ==================================
+``tol_gap_abs``, ``tol_gap_rel``  float  ``max(eps, 1e-10)``   absolute and relative duality gap
+``tol_feas``                     float  ``max(eps, 1e-10)``   primal and dual feasibility
+``tol_ktratio``                  float  ``max(eps, 1e-10)``   κ/τ ratio (infeasibility checks)
+``max_iter``                     int    200 (``max_iter``)    interior-point iterations per QP
+``max_step_fraction``            float  0.99                  fraction of the step to the boundary
+``equilibrate_enable``           bool   True                  Ruiz equilibration of the data
+``direct_solve_method``          str    ``"auto"``            the sparse LDL solver (``"qdldl"``…)
+``static_regularization_enable``  bool   True                  regularize the KKT system
+``verbose``                      bool   False                 Clarabel's iteration log
+``presolve_enable``              bool   False                 must stay False (in-place updates)
+``input_sparse_dropzeros``       bool   False                 must stay False (in-place updates)
+===============================  =====  ====================  ==================================
+
+``time_limit`` is set by the driver (the time left); pass the backend's ``time_limit``
+instead.
 """
 
 from __future__ import annotations
@@ -32,12 +55,12 @@ import clarabel
 import numpy as np
 import scipy.sparse as sp
 
-from ..solution import BackendResult, Status
-from .qp import QP, InnerResult, check_native, public_settings, solve_with
+from ..solution import Status
+from ._inner import QP, InnerResult, check_native, public_settings
+from ._qp_driver import qp_backend
+from .native import tolerances
 
-__all__ = ["solve", "settings_names"]
-
-EPS_FLOOR = 1e-10
+__all__ = ["solve", "settings_names", "check", "Inner"]
 
 _STATUS = {
     "Solved": Status.SOLVED,
@@ -69,19 +92,11 @@ class Inner:
         s.verbose = False
         s.presolve_enable = False
         s.input_sparse_dropzeros = False
-        e = max(eps, EPS_FLOOR)
-        s.tol_gap_abs = s.tol_gap_rel = s.tol_feas = s.tol_ktratio = e
-        if max_iter:
-            s.max_iter = int(max_iter)
-        for k, v in native.items():
+        for k, v in {**tolerances("clarabel", eps, max_iter), **native}.items():
             setattr(s, k, v)
         self.settings = s
         self.setup_time = 0.0
         self._build()
-
-    def _masks(self):
-        q = self.qp
-        return tuple(np.isfinite(a) for a in (q.l, q.u, q.lb, q.ub))
 
     def _rows(self):
         """``A_cl x + s = b_cl``: equality rows, then ``−C x ≥ −l``, ``C x ≤ u``, bounds."""
@@ -95,16 +110,15 @@ class Inner:
 
     def _build(self):
         t0 = time.perf_counter()
-        self.masks = self._masks()
+        self.masks = self.qp.finite()
         A, b = self._rows()
         cones = [clarabel.ZeroConeT(self.n_eq), clarabel.NonnegativeConeT(A.shape[0] - self.n_eq)]
         self.solver = clarabel.DefaultSolver(self.P, self.qp.g, A, b, cones, self.settings)
         self.setup_time += time.perf_counter() - t0
 
-    def update(self, **vectors):
-        for k, v in vectors.items():
-            setattr(self.qp, k, v)
-        if any(not np.array_equal(a, b) for a, b in zip(self._masks(), self.masks, strict=True)):
+    def update(self, **vectors: np.ndarray) -> None:
+        self.qp.set(**vectors)
+        if not self.qp.same_finite(self.masks):
             self._build()
             return
         kw = {"q": self.qp.g} if "g" in vectors else {}
@@ -128,19 +142,12 @@ class Inner:
                            iterations=int(sol.iterations), setup_time=setup, solve_time=t)
 
 
-def solve(lcp, *, tol, max_iter=None, warm_start=None, time_limit=math.inf, formulation=None,
-          accuracy=None, relax=1.0, outer_tol=None, outer_max_iter=200, polish=True,
-          **native) -> BackendResult:
-    """Solve ``lcp`` with Clarabel on ``formulation`` (see :mod:`lcpfric.backends.qp`).
-
-    ``max_iter`` limits Clarabel's iterations per QP; ``outer_tol``/``outer_max_iter`` and
-    ``relax`` (ω) control the fixed point; ``time_limit`` (seconds) the whole solve;
-    ``native`` sets ``clarabel.DefaultSettings`` (checked against it first).
-    """
+def check(native: dict) -> None:
+    """Every native option must be a setting of ``clarabel.DefaultSettings``."""
     check_native("clarabel", native, settings_names(), "clarabel.DefaultSettings")
-    return solve_with(
-        lambda qp, eps, mi: Inner(qp, eps, mi, native), lcp, backend="clarabel", tol=tol,
-        max_iter=max_iter, warm_start=warm_start, formulation=formulation, accuracy=accuracy,
-        relax=relax, outer_tol=outer_tol, outer_max_iter=outer_max_iter, polish=polish,
-        time_limit=time_limit, settings_key=(repr(sorted(native.items())),),
-    )
+
+
+solve = qp_backend("clarabel", Inner, check, doc=(
+    "``max_iter`` limits Clarabel's iterations per QP; ``native`` sets "
+    "``clarabel.DefaultSettings`` (checked against it first; the table in "
+    ":mod:`lcpfric.backends.clarabel_`)."))

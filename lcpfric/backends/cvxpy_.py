@@ -7,16 +7,26 @@ The default solver is Clarabel (``solver=`` picks another one). cvxpy's discipli
 programming check rejects ``direct`` at μ > 0 (``M + Mᵀ`` is indefinite): that is reported
 as :attr:`Status.NONCONVEX` before any solver runs, which is the point of a modelling layer.
 
-Tolerances: for Clarabel ``tol_gap_abs = tol_gap_rel = tol_feas = eps`` (floored at
-1e-10, see :mod:`lcpfric.backends.clarabel_`); for other solvers their defaults unless given
-natively. Native options go to ``Problem.solve``: cvxpy's own keywords (its ``solve``
-signature) and, for Clarabel, OSQP, SCS and HiGHS, the solver's settings, each checked
-against the solver (as in the dedicated backends) before anything is solved; an unknown one
-is an ``InputError``. Other solvers' options pass unchecked.
+Tolerances and limits (:mod:`lcpfric.backends.native`): the solver gets the settings that
+table lists for it (for Clarabel ``tol_gap_abs = tol_gap_rel = tol_feas = tol_ktratio = eps``,
+floored at 1e-10; likewise OSQP, SCS and HiGHS), ``max_iter`` where it has one, and the time
+left before the driver's deadline as its time-limit option; a solver the table does not know
+runs on its defaults. cvxpy reports a solver stopped by its limit as ``USER_LIMIT``, which is
+:attr:`Status.TIME_LIMIT` when the time was used up (else :attr:`Status.ITERATION_LIMIT`).
 
-Time limit: each solve gets the time left before the driver's deadline as the solver's own
-option (:data:`TIME_OPTION`); cvxpy reports a solver stopped by it as ``USER_LIMIT``, which
-is :attr:`Status.TIME_LIMIT` when the time was used up (else :attr:`Status.ITERATION_LIMIT`).
+Native options go to ``Problem.solve``: cvxpy's own keywords (its ``solve`` signature) and,
+for Clarabel, OSQP, SCS and HiGHS, the solver's settings, each checked against the solver (as
+in the dedicated backends) before anything is solved; an unknown one is an ``InputError``.
+Other solvers' options pass unchecked. A setting given here wins over the table's.
+
+==============  =====  ==============  ===================================================
+name            type   default         meaning
+==============  =====  ==============  ===================================================
+``solver``      str    ``"CLARABEL"``  cvxpy's solver (one of ``cp.installed_solvers()``)
+``verbose``     bool   False           cvxpy's and the solver's log
+``ignore_dpp``  bool   False           canonicalize anew instead of reusing the parameters
+(the solver's)  –      the table       any setting of the solver named (checked)
+==============  =====  ==============  ===================================================
 
 The equality constraint's ``dual_value`` is ``y`` in the convention of
 :class:`~lcpfric.backends.qp.InnerResult` (cvxpy's Lagrangian adds ``+νᵀ(Ax − b)``); the
@@ -34,12 +44,13 @@ import cvxpy as cp
 import numpy as np
 
 from ..errors import InputError
-from ..solution import BackendResult, Status
-from .qp import QP, InnerResult, NonConvex, check_native, solve_with
+from ..solution import Status
+from ._inner import QP, InnerResult, NonConvex, check_native
+from ._qp_driver import qp_backend
+from .native import SCS_SETTINGS, SOLVERS, highs_knows, tolerances
 
-__all__ = ["solve", "TIME_OPTION"]
+__all__ = ["solve", "check", "Inner"]
 
-EPS_FLOOR = 1e-10
 _STATUS = {
     cp.OPTIMAL: Status.SOLVED,
     cp.OPTIMAL_INACCURATE: Status.SOLVED,  # the certificate decides
@@ -49,12 +60,6 @@ _STATUS = {
     cp.UNBOUNDED_INACCURATE: Status.INFEASIBLE,
     cp.USER_LIMIT: Status.ITERATION_LIMIT,
 }
-#: The solver option that carries the time left (seconds), per cvxpy solver.
-TIME_OPTION = {cp.CLARABEL: "time_limit", cp.OSQP: "time_limit", cp.SCS: "time_limit_secs",
-               cp.HIGHS: "time_limit"}
-_MAX_ITER_OPTION = {cp.CLARABEL: "max_iter", cp.OSQP: "max_iter", cp.SCS: "max_iters"}
-
-
 @functools.cache
 def _cvxpy_keywords() -> frozenset[str]:
     """``Problem.solve``'s own keywords (those of the default solve method)."""
@@ -79,19 +84,16 @@ def _solver_settings(solver: str):
 
         return settings_names() | {"use_quad_obj"}
     if solver == cp.SCS:
-        from .qpsolvers_ import SCS_SETTINGS
-
         return SCS_SETTINGS | {"use_quad_obj", "use_indirect", "eps"}
     return None
 
 
-def _check(native: dict) -> None:
+def check(native: dict) -> None:
+    """Native options: cvxpy's keywords and the settings of the solver it calls."""
     solver = native.get("solver", cp.CLARABEL)
     opts = {k: v for k, v in native.items() if k != "solver" and k not in _cvxpy_keywords()}
     if solver == cp.HIGHS:
-        from .qpsolvers_ import _highs_knows
-
-        bad = sorted(k for k in opts if not _highs_knows(k))
+        bad = sorted(k for k in opts if not highs_knows(k))
         if bad:
             raise InputError(f"backend 'cvxpy': unknown option(s) {bad}: neither cvxpy's "
                              f"solve keywords {sorted(_cvxpy_keywords())} nor HiGHS options")
@@ -108,26 +110,16 @@ class Inner:
         self.qp = qp
         native = dict(native)
         self.solver = native.pop("solver", cp.CLARABEL)
-        opts = dict(native)
-        e = max(eps, EPS_FLOOR)
-        if self.solver == cp.CLARABEL:
-            opts.setdefault("tol_gap_abs", e)
-            opts.setdefault("tol_gap_rel", e)
-            opts.setdefault("tol_feas", e)
-        if max_iter and self.solver in _MAX_ITER_OPTION:
-            opts.setdefault(_MAX_ITER_OPTION[self.solver], int(max_iter))
-        self.opts = opts
+        self.opts = {**tolerances(self.solver, eps, max_iter), **native}
+        entry = SOLVERS.get(self.solver.lower())
+        self.time_option = None if entry is None else entry.time_limit
         self.setup_time = 0.0
         self._build()
-
-    def _masks(self):
-        q = self.qp
-        return tuple(np.isfinite(a) for a in (q.l, q.u, q.lb, q.ub))
 
     def _build(self):
         t0 = time.perf_counter()
         q = self.qp
-        self.masks = ml, mu_, mlb, mub = self._masks()
+        self.masks = ml, mu_, mlb, mub = self.qp.finite()
         x = cp.Variable(q.n)
         self.par = {nm: cp.Parameter(int(np.count_nonzero(m)) if m is not None else q.n)
                     for nm, m in (("g", None), ("l", ml), ("u", mu_), ("lb", mlb), ("ub", mub))}
@@ -162,19 +154,18 @@ class Inner:
         for nm, m, v in (("l", ml, q.l), ("u", mu_, q.u), ("lb", mlb, q.lb), ("ub", mub, q.ub)):
             self.par[nm].value = v[m]
 
-    def update(self, **vectors):
-        for k, v in vectors.items():
-            setattr(self.qp, k, v)
-        if any(not np.array_equal(a, b) for a, b in zip(self._masks(), self.masks, strict=True)):
+    def update(self, **vectors: np.ndarray) -> None:
+        self.qp.set(**vectors)
+        if not self.qp.same_finite(self.masks):
             self._build()
         else:
             self._set()
 
     def solve(self, time_limit: float = math.inf) -> InnerResult:
         opts = self.opts
-        timed = math.isfinite(time_limit) and self.solver in TIME_OPTION
+        timed = math.isfinite(time_limit) and self.time_option is not None
         if timed:
-            opts = dict(opts, **{TIME_OPTION[self.solver]: float(time_limit)})
+            opts = dict(opts, **{self.time_option: float(time_limit)})
         t0 = time.perf_counter()
         try:
             self.problem.solve(solver=self.solver, **opts)
@@ -197,19 +188,6 @@ class Inner:
                            iterations=it, setup_time=setup, solve_time=t)
 
 
-def solve(lcp, *, tol, max_iter=None, warm_start=None, time_limit=math.inf, formulation=None,
-          accuracy=None, relax=1.0, outer_tol=None, outer_max_iter=200, polish=True,
-          **native) -> BackendResult:
-    """Solve ``lcp`` with a cvxpy model of ``formulation`` (see :mod:`lcpfric.backends.qp`).
-
-    ``solver=`` (native) picks cvxpy's solver (default Clarabel); other native options go to
-    ``Problem.solve`` (checked first, see the module docstring); ``time_limit`` (seconds)
-    bounds the whole solve.
-    """
-    _check(native)
-    return solve_with(
-        lambda qp, eps, mi: Inner(qp, eps, mi, native), lcp, backend="cvxpy", tol=tol,
-        max_iter=max_iter, warm_start=warm_start, formulation=formulation, accuracy=accuracy,
-        relax=relax, outer_tol=outer_tol, outer_max_iter=outer_max_iter, polish=polish,
-        time_limit=time_limit, settings_key=(repr(sorted(native.items())),),
-    )
+solve = qp_backend("cvxpy", Inner, check, doc=(
+    "``solver=`` (native) picks cvxpy's solver (default Clarabel); other native options go "
+    "to ``Problem.solve`` (checked first; the table in :mod:`lcpfric.backends.cvxpy_`)."))

@@ -6,19 +6,44 @@ kept: across fixed-point iterations only ``q`` (de Saxcé) or the bounds ``l, u`
 updated, and OSQP warm-starts from its previous iterate; across load steps the object travels
 in ``Solution.factor`` (pass the previous solution as ``warm_start``).
 
-Tolerances: ``eps_abs = eps_rel = eps`` with ``eps`` from ``accuracy`` (see
-:data:`~lcpfric.backends.qp.ACCURACY`) or ``tol``, floored at 1e-9 (ADMM's iterations grow
-like 1/eps; below that OSQP rarely terminates) and always with solution polishing, which
-solves the KKT system of the identified active set and so reaches near machine precision when
-the active set is right. A nonconvex QP (``direct`` at μ > 0) makes OSQP's setup raise
-``OSQPException(OSQP_NONCVX_ERROR)``, or its solve report ``non convex``: both are reported as
-:attr:`Status.NONCONVEX`. Native options pass through to ``OSQP.setup``, once checked against
-OSQP's settings object (:func:`settings_names`): an unknown one is an ``InputError`` here,
-not OSQP's bare ``ValueError``.
+Tolerances (:mod:`lcpfric.backends.native`): ``eps_abs = eps_rel = eps`` with ``eps`` from
+``accuracy`` (see :data:`~lcpfric.backends.qp.ACCURACY`) or ``tol``, floored at 1e-9 (ADMM's
+iterations grow like 1/eps; below that OSQP rarely terminates) and always with solution
+polishing, which solves the KKT system of the identified active set and so reaches near
+machine precision when the active set is right. A nonconvex QP (``direct`` at μ > 0) makes
+OSQP's setup raise ``OSQPException(OSQP_NONCVX_ERROR)``, or its solve report ``non convex``:
+both are reported as :attr:`Status.NONCONVEX`.
 
 Time limit: each solve gets the time left before the driver's deadline as OSQP's own
 ``time_limit`` (seconds, checked every ADMM iteration; ``OSQP_TIME_LIMIT_REACHED`` is
 :attr:`Status.TIME_LIMIT`).
+
+Native options pass through to ``OSQP.setup``, once checked against OSQP's settings object
+(:func:`settings_names`): an unknown one is an ``InputError`` here, not OSQP's bare
+``ValueError``. The ones that matter most (defaults: lcpfric's where it sets them, else
+OSQP's; `all settings <https://osqp.org/docs/interfaces/solver_settings.html>`__):
+
+======================  =======  ======================  =====================================
+name                    type     default                 meaning
+======================  =======  ======================  =====================================
+``eps_abs``             float    ``max(eps, 1e-9)``      absolute tolerance of the residuals
+``eps_rel``             float    ``max(eps, 1e-9)``      relative tolerance of the residuals
+``max_iter``            int      100 000 (``max_iter``)  ADMM iterations per QP
+``polishing``           bool     True                    solve the KKT system of the active set
+``polish_refine_iter``  int      10                      refinement steps of the polish
+``warm_starting``       bool     True                    start from the previous iterate
+``rho``                 float    0.1                     initial ADMM step size
+``sigma``               float    1e-6                    regularization of the KKT matrix
+``alpha``               float    1.6                     over-relaxation
+``adaptive_rho``        bool     True                    adapt ``rho`` during the iterations
+``scaling``             int      10                      Ruiz equilibration steps
+``eps_prim_inf``        float    1e-4                    primal infeasibility tolerance
+``eps_dual_inf``        float    1e-4                    dual infeasibility tolerance
+``verbose``             bool     False                   OSQP's iteration log
+======================  =======  ======================  =====================================
+
+``time_limit`` is set by the driver (the time left); pass the backend's ``time_limit``
+instead.
 """
 
 from __future__ import annotations
@@ -32,12 +57,13 @@ import osqp
 import scipy.sparse as sp
 from osqp.interface import OSQPException, SolverError, SolverStatus
 
-from ..solution import BackendResult, Status
-from .qp import QP, InnerResult, NonConvex, check_native, solve_with
+from ..solution import Status
+from ._inner import QP, InnerResult, NonConvex, check_native
+from ._qp_driver import qp_backend
+from .native import tolerances
 
-__all__ = ["solve", "settings_names"]
+__all__ = ["solve", "settings_names", "check", "Inner"]
 
-EPS_FLOOR = 1e-9
 NO_LIMIT = 1e10  # OSQP's own default time_limit (it must be a positive number)
 
 _STATUS = {
@@ -71,9 +97,8 @@ class Inner:
         self.vec = qp.vectors()
         P = sp.csc_matrix(np.triu(qp.H))
         A = sp.vstack([sp.csc_matrix(qp.A), sp.csc_matrix(qp.C), sp.eye(n)], format="csc")
-        settings = dict(eps_abs=max(eps, EPS_FLOOR), eps_rel=max(eps, EPS_FLOOR),
-                        max_iter=max_iter or 100_000, polishing=True, polish_refine_iter=10,
-                        warm_starting=True, verbose=False)
+        settings = dict(tolerances("osqp", eps, max_iter), polishing=True,
+                        polish_refine_iter=10, warm_starting=True, verbose=False)
         settings.update(native)
         self.solver = osqp.OSQP()
         self.time_limit = NO_LIMIT
@@ -87,12 +112,12 @@ class Inner:
             raise
         self.setup_time = time.perf_counter() - t0
 
-    def _lu(self):
+    def _lu(self) -> tuple[np.ndarray, np.ndarray]:
         v = self.vec
         return (np.concatenate([v["b"], v["l"], v["lb"]]),
                 np.concatenate([v["b"], v["u"], v["ub"]]))
 
-    def update(self, **vectors):
+    def update(self, **vectors: np.ndarray) -> None:
         self.vec.update(vectors)
         kw = {}
         if "g" in vectors:
@@ -117,19 +142,11 @@ class Inner:
                            iterations=int(info.iter), setup_time=setup, solve_time=t)
 
 
-def solve(lcp, *, tol, max_iter=None, warm_start=None, time_limit=math.inf, formulation=None,
-          accuracy=None, relax=1.0, outer_tol=None, outer_max_iter=200, polish=True,
-          **native) -> BackendResult:
-    """Solve ``lcp`` with OSQP on ``formulation`` (see :mod:`lcpfric.backends.qp`).
-
-    ``max_iter`` limits OSQP's ADMM iterations per QP; ``outer_tol``/``outer_max_iter`` and
-    ``relax`` (ω) control the fixed point; ``time_limit`` (seconds) the whole solve;
-    ``native`` goes to ``OSQP.setup`` (checked against its settings first).
-    """
+def check(native: dict) -> None:
+    """Every native option must be an OSQP setting (contract item 3)."""
     check_native("osqp", native, settings_names(), "OSQP")
-    return solve_with(
-        lambda qp, eps, mi: Inner(qp, eps, mi, native), lcp, backend="osqp", tol=tol,
-        max_iter=max_iter, warm_start=warm_start, formulation=formulation, accuracy=accuracy,
-        relax=relax, outer_tol=outer_tol, outer_max_iter=outer_max_iter, polish=polish,
-        time_limit=time_limit, settings_key=(repr(sorted(native.items())),),
-    )
+
+
+solve = qp_backend("osqp", Inner, check, doc=(
+    "``max_iter`` limits OSQP's ADMM iterations per QP; ``native`` goes to ``OSQP.setup`` "
+    "(checked against its settings first; the table in :mod:`lcpfric.backends.osqp_`)."))

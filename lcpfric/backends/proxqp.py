@@ -19,11 +19,32 @@ Two traps of proxsuite 0.8, both guarded here:
   0 iterations with the stale answer (the primal/dual residuals it checks can be met while
   the duality gap is not). ``check_duality_gap = True`` is always set.
 
-Tolerances: ``eps_abs = eps`` (floored at 1e-12), ``eps_rel = 0``, duality gap
-``eps_duality_gap_abs = eps``. A warm-started solve that fails is retried once cold (if time
-is left). ``PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE`` counts as a claim of success (the
-certificate decides). Native options are set on ``QP.settings``, once checked against the
-attributes of ``proxqp.Settings`` (an unknown one is an ``InputError``).
+Tolerances (:mod:`lcpfric.backends.native`): ``eps_abs = eps`` (floored at 1e-12),
+``eps_rel = 0``, duality gap ``eps_duality_gap_abs = eps``. A warm-started solve that fails
+is retried once cold (if time is left). ``PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE`` counts as a
+claim of success (the certificate decides).
+
+Native options are set on ``QP.settings``, once checked against the attributes of
+``proxqp.Settings`` (an unknown one is an ``InputError``). The ones that matter most
+(defaults: lcpfric's where it sets them, else ProxQP's; `all settings
+<https://simple-robotics.github.io/proxsuite/>`__):
+
+===========================  =====  =======================  ===================================
+name                         type   default                  meaning
+===========================  =====  =======================  ===================================
+``eps_abs``                  float  ``max(eps, 1e-12)``      absolute tolerance of the residuals
+``eps_rel``                  float  0                        relative tolerance
+``eps_duality_gap_abs``      float  ``max(eps, 1e-12)``      absolute duality gap
+``check_duality_gap``        bool   True                     also stop on the gap (must stay on)
+``max_iter``                 int    100 (``max_iter``)       outer iterations per QP
+``max_iter_in``              int    100                      Newton steps per outer iteration
+``eps_primal_inf``           float  1e-6                     primal infeasibility tolerance
+``eps_dual_inf``             float  1e-6                     dual infeasibility tolerance
+``default_rho``              float  1e-6                     proximal parameter
+``default_mu_eq``            float  1e-3                     penalty of the equality rows
+``default_mu_in``            float  0.1                      penalty of the inequality rows
+``verbose``                  bool   False                    ProxQP's iteration log
+===========================  =====  =======================  ===================================
 
 Work limits. ProxQP 0.8 has no time limit, and its native limits (``max_iter = 10⁴`` outer
 augmented-Lagrangian iterations, each with up to ``max_iter_in = 1500`` semi-smooth Newton
@@ -47,13 +68,15 @@ import time
 import numpy as np
 from proxsuite import proxqp
 
-from ..solution import BackendResult, Status
-from .qp import QP, InnerResult, check_native, public_settings, solve_with
+from ..solution import Status
+from ._inner import QP, InnerResult, check_native, public_settings
+from ._qp_driver import qp_backend
+from .native import SOLVERS, tolerances
 
-__all__ = ["solve", "settings_names", "MAX_ITER", "MAX_ITER_IN"]
+__all__ = ["solve", "settings_names", "check", "Inner", "MAX_ITER", "MAX_ITER_IN"]
 
-EPS_FLOOR = 1e-12
-MAX_ITER = 100  # outer (augmented-Lagrangian) iterations per QP: see the module docstring
+#: outer (augmented-Lagrangian) iterations per QP: see the module docstring
+MAX_ITER: int = SOLVERS["proxqp"].max_iter_default
 MAX_ITER_IN = 100  # inner (semi-smooth Newton) iterations per outer iteration
 INFEASIBILITY_TOL = 1e-6  # eps_primal_inf and eps_dual_inf (ProxQP's default: 1e-4)
 _OUT = proxqp.QPSolverOutput
@@ -77,7 +100,8 @@ class Inner:
 
     def __init__(self, qp: QP, eps: float, max_iter: int | None, native: dict):
         self.qp = qp
-        self.eps, self.max_iter, self.native = max(eps, EPS_FLOOR), max_iter, native
+        # eps_abs, eps_rel, the duality gap's (the stale-warm-start guard) and max_iter
+        self.tolerances, self.native = tolerances("proxqp", eps, max_iter), native
         self.n_eq, self.n_in = qp.A.shape[0], qp.C.shape[0]
         self.setup_time = 0.0
         self.step_time = None
@@ -88,16 +112,12 @@ class Inner:
         t0 = time.perf_counter()
         m = proxqp.dense.QP(q.n, self.n_eq, self.n_in, True)
         s = m.settings
-        s.eps_abs, s.eps_rel = self.eps, 0.0
-        s.check_duality_gap = True  # the stale-warm-start guard
-        s.eps_duality_gap_abs, s.eps_duality_gap_rel = self.eps, 0.0
         s.verbose = False
-        s.max_iter = int(self.max_iter or MAX_ITER)
         s.max_iter_in = MAX_ITER_IN
         # the default 1e-4 declared a feasible scaled direct QP (random k = 3, m = 1, an open
         # gap 2.7e3 times the others in r̂) primal infeasible after 9 iterations; 1e-6 solves
         s.eps_primal_inf = s.eps_dual_inf = INFEASIBILITY_TOL
-        for k, v in self.native.items():
+        for k, v in {**self.tolerances, **self.native}.items():
             setattr(s, k, v)
         eq = (q.A, q.b) if self.n_eq else (None, None)
         ineq = (q.C, q.l, q.u) if self.n_in else (None, None, None)
@@ -109,9 +129,8 @@ class Inner:
         if self.step_time is None:  # the estimate of a Newton step until one is measured
             self.step_time = dt
 
-    def update(self, **vectors):
-        for k, v in vectors.items():
-            setattr(self.qp, k, v)
+    def update(self, **vectors: np.ndarray) -> None:
+        self.qp.set(**vectors)
         if not self.solved_once:  # trap 1: never update a model that has not solved yet
             self._init()
             return
@@ -123,7 +142,7 @@ class Inner:
             kw[names[k]] = v
         self.model.update(**kw)
 
-    def _solve_once(self, deadline: float):
+    def _solve_once(self, deadline: float) -> tuple[object, Status, int]:
         """One QP solve, in chunks of outer iterations that fit before ``deadline``.
 
         ProxQP has no time limit: a chunk is as many outer iterations as the time left
@@ -135,7 +154,7 @@ class Inner:
         a deadline, or when the whole budget fits, it is one solve as before.
         """
         m = self.model
-        budget = int(self.max_iter or MAX_ITER)
+        budget = int(self.tolerances["max_iter"])
         done = it = 0
         warm = self.solved_once
         while True:
@@ -189,21 +208,14 @@ class Inner:
                            iterations=it, setup_time=setup, solve_time=t)
 
 
-def solve(lcp, *, tol, max_iter=None, warm_start=None, time_limit=math.inf, formulation=None,
-          accuracy=None, relax=1.0, outer_tol=None, outer_max_iter=200, polish=True,
-          **native) -> BackendResult:
-    """Solve ``lcp`` with ProxQP on ``formulation`` (see :mod:`lcpfric.backends.qp`).
-
-    ``max_iter`` limits ProxQP's outer iterations per QP (default :data:`MAX_ITER`; the inner
-    ones are ``max_iter_in``, default :data:`MAX_ITER_IN`, a native option);
-    ``outer_tol``/``outer_max_iter`` and ``relax`` (ω) control the fixed point;
-    ``time_limit`` (seconds) the whole solve, checked between QPs; ``native`` sets
-    ``QP.settings`` attributes (checked against ``proxqp.Settings`` first).
-    """
+def check(native: dict) -> None:
+    """Every native option must be a setting of ``proxqp.Settings``."""
     check_native("proxqp", native, settings_names(), "proxqp.Settings")
-    return solve_with(
-        lambda qp, eps, mi: Inner(qp, eps, mi, native), lcp, backend="proxqp", tol=tol,
-        max_iter=max_iter, warm_start=warm_start, formulation=formulation, accuracy=accuracy,
-        relax=relax, outer_tol=outer_tol, outer_max_iter=outer_max_iter, polish=polish,
-        time_limit=time_limit, settings_key=(repr(sorted(native.items())),),
-    )
+
+
+solve = qp_backend("proxqp", Inner, check, doc=(
+    "``max_iter`` limits ProxQP's outer iterations per QP (default :data:`MAX_ITER`; the "
+    "inner ones are ``max_iter_in``, default :data:`MAX_ITER_IN`, a native option); the time "
+    "limit is checked between chunks of outer iterations; ``native`` sets ``QP.settings`` "
+    "attributes (checked against ``proxqp.Settings`` first; the table in "
+    ":mod:`lcpfric.backends.proxqp`)."))

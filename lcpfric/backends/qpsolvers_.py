@@ -7,14 +7,13 @@ solvers, at a price: the solver is built anew on every call (setup is never reus
 ``initvals`` only. The dedicated ``osqp``, ``clarabel`` and ``proxqp`` backends keep the
 native objects and are the ones to time.
 
-Tolerances: :data:`TOLERANCES` says which native options carry ``eps`` for the solvers it
-knows; any other solver runs with its own defaults (``extras["tolerances"]`` says so).
-``max_iter`` goes to the option :data:`MAX_ITER_OPTION` names, the time left before the
-driver's deadline to the one :data:`TIME_OPTION` names (OSQP, Clarabel and HiGHS
-``time_limit``, SCS ``time_limit_secs``; ProxQP has none, and through qpsolvers not even
-its inner iteration limit can be set, so its outer one is :data:`PROXQP_MAX_ITER` and the
-deadline is checked between QPs only: use the dedicated ``proxqp`` backend, which bounds
-both and splits a QP to fit the time left); a solve that fails once that time is used up is
+Tolerances and limits: :data:`lcpfric.backends.native.SOLVERS` says which native options
+carry ``eps``, ``max_iter`` and the time left before the driver's deadline for the solvers it
+knows (OSQP, Clarabel, ProxQP, SCS, HiGHS); any other solver runs with its own defaults
+(``extras["tolerances"]`` says so). ProxQP has no time limit, and through qpsolvers not even
+its inner iteration limit can be set, so its outer one is the table's (100) and the deadline
+is checked between QPs only: use the dedicated ``proxqp`` backend, which bounds both and
+splits a QP to fit the time left; a solve that fails once the time is used up is
 :attr:`Status.TIME_LIMIT`.
 
 Native options: for the solvers named in :func:`settings_names` each is checked against
@@ -25,6 +24,14 @@ Exceptions that a solver raises through qpsolvers for a problem it rejects are r
 a status, not raised: OSQP's ``OSQPException`` (its nonconvexity error escapes qpsolvers:
 :attr:`Status.NONCONVEX`), qpsolvers' ``SolverError``/``ProblemError`` and the solvers'
 ``ValueError`` (:attr:`Status.NUMERICAL_ERROR`).
+
+======================  =====  ============  =================================================
+name                    type   default       meaning
+======================  =====  ============  =================================================
+``solver``              str    –             set by the registry from ``"qpsolvers:<solver>"``
+``verbose``             bool   False         the solver's log
+(the solver's)          –      the table     any option of that solver (checked where it can)
+======================  =====  ============  =================================================
 """
 
 from __future__ import annotations
@@ -40,9 +47,11 @@ import scipy.sparse as sp
 
 from ..errors import InputError
 from ..solution import BackendResult, Status
-from .qp import QP, InnerResult, check_native, solve_with
+from ._inner import QP, InnerResult, check_native
+from ._qp_driver import qp_backend
+from .native import SCS_SETTINGS, SOLVERS, highs_knows, tolerances
 
-__all__ = ["solve", "TOLERANCES", "TIME_OPTION", "MAX_ITER_OPTION", "settings_names"]
+__all__ = ["solve", "settings_names", "check", "Inner"]
 
 # ProxQP through qpsolvers: no time limit, and its inner limit (1500 Newton steps per outer
 # iteration) cannot be passed. Measured through qpsolvers: the QPs of the test problems and
@@ -51,48 +60,9 @@ __all__ = ["solve", "TOLERANCES", "TIME_OPTION", "MAX_ITER_OPTION", "settings_na
 # 28 s, of 30 261 s (the inner loops blow up as the penalties shrink on diverging iterates),
 # while calls of 10 warm-started from the previous one (penalties reset) take 4 s each. So a
 # QP is solved in calls of PROXQP_CHUNK outer iterations, each from the last one's (x, y,
-# z), up to PROXQP_MAX_ITER in all (the dedicated backend's limit) or the deadline.
-PROXQP_MAX_ITER = 100
+# z), up to the table's max_iter in all (the dedicated backend's limit) or the deadline.
 PROXQP_CHUNK = 15
-
-
-def _osqp(e):
-    e = max(e, 1e-9)  # see lcpfric.backends.osqp_
-    return dict(eps_abs=e, eps_rel=e, polishing=True, max_iter=100_000)
-
-
-#: Native options carrying the inner tolerance ``eps``, per qpsolvers solver name.
-TOLERANCES = {
-    "osqp": _osqp,
-    "clarabel": lambda e: dict(tol_gap_abs=max(e, 1e-10), tol_gap_rel=max(e, 1e-10),
-                               tol_feas=max(e, 1e-10)),  # see lcpfric.backends.clarabel_
-    "proxqp": lambda e: dict(eps_abs=max(e, 1e-12), eps_rel=0.0, check_duality_gap=True,
-                             eps_duality_gap_abs=max(e, 1e-12), eps_duality_gap_rel=0.0,
-                             max_iter=PROXQP_MAX_ITER),
-    "scs": lambda e: dict(eps_abs=max(e, 1e-9), eps_rel=max(e, 1e-9), max_iters=200_000),
-    # HiGHS regularizes the Hessian by 1e-7 by default: in the scaled QPs, whose Hessian
-    # diagonal can be 4e-5 (the layer scene: diag(B) / ‖B‖∞), that moved the answer by 1e-7
-    # and the fixed point stalled at 1.8e-7; at the feasibility tolerance it converges
-    "highs": lambda e: dict(primal_feasibility_tolerance=max(e, 1e-10),
-                            dual_feasibility_tolerance=max(e, 1e-10),
-                            qp_regularization_value=max(e, 1e-10)),
-}
 _SPARSE = {"osqp", "clarabel", "scs", "highs"}  # solvers that want sparse matrices
-
-#: The native option that carries the time left (seconds), per solver.
-TIME_OPTION = {"osqp": "time_limit", "clarabel": "time_limit", "highs": "time_limit",
-               "scs": "time_limit_secs"}
-#: The native option that carries ``max_iter``, per solver.
-MAX_ITER_OPTION = {"osqp": "max_iter", "clarabel": "max_iter", "proxqp": "max_iter",
-                   "scs": "max_iters", "highs": "qp_iteration_limit"}
-#: SCS 3.x's keyword settings (its C extension has no settings object to read; every name
-#: is checked against the installed SCS by the tests).
-SCS_SETTINGS = frozenset({
-    "verbose", "normalize", "scale", "adaptive_scale", "adaptive_diag_scale", "rho_x",
-    "max_iters", "eps_abs", "eps_rel", "eps_infeas", "alpha", "time_limit_secs",
-    "acceleration_lookback", "acceleration_interval", "acceleration_type_1",
-    "acceleration_regularization", "acceleration_relaxation", "write_data_filename",
-    "log_csv_filename", "linear_solver"})
 _PROXQP_DATA = {"H", "g", "A", "b", "C", "l", "u", "l_box", "u_box", "x"}  # passed by qpsolvers
 
 
@@ -100,7 +70,7 @@ _PROXQP_DATA = {"H", "g", "A", "b", "C", "l", "u", "l_box", "u_box", "x"}  # pas
 def settings_names(solver: str):
     """The native options qpsolvers' ``solver`` accepts, read from the solver itself, or
     None for a solver this backend cannot list (its options pass unchecked; HiGHS is
-    checked name by name instead, :func:`_highs_knows`)."""
+    checked name by name instead, :func:`~lcpfric.backends.native.highs_knows`)."""
     if solver == "osqp":
         from .osqp_ import settings_names as osqp_names
 
@@ -124,20 +94,15 @@ def settings_names(solver: str):
     return None
 
 
-def _highs_knows(name: str) -> bool:
-    import highspy
-
-    h = highspy.Highs()
-    h.setOptionValue("output_flag", False)  # no "unknown option" line on the console
-    return h.getOptionType(name)[0] == highspy.HighsStatus.kOk
-
-
-def _check(solver: str, native: dict) -> None:
+def check(native: dict) -> None:
+    """The native options of qpsolvers' ``native["solver"]``, checked where they can be."""
+    solver = native["solver"]
+    native = {k: v for k, v in native.items() if k != "solver"}
     label = f"qpsolvers:{solver}"
     if solver == "highs":
         import highspy  # noqa: F401  (qpsolvers lists highs only when it imports)
 
-        bad = sorted(k for k in native if k != "verbose" and not _highs_knows(k))
+        bad = sorted(k for k in native if k != "verbose" and not highs_knows(k))
         if bad:
             raise InputError(f"backend {label!r}: unknown option(s) {bad}: not options of "
                              "HiGHS (Highs.getOptionType does not know them; its options are "
@@ -168,21 +133,23 @@ def _osqp_noncvx():
 class Inner:
     """One qpsolvers call per solve, the previous ``x`` as ``initvals``."""
 
-    def __init__(self, qp: QP, eps: float, max_iter: int | None, native: dict, solver: str):
+    def __init__(self, qp: QP, eps: float, max_iter: int | None, native: dict):
+        native = dict(native)
+        solver = native.pop("solver")
         self.qp, self.solver = qp, solver
-        self.opts = dict(TOLERANCES[solver](eps)) if solver in TOLERANCES else {}
-        if max_iter and solver in MAX_ITER_OPTION:
-            self.opts[MAX_ITER_OPTION[solver]] = int(max_iter)
-        self.opts.update(native)
+        self.opts = {**tolerances(solver, eps, max_iter), **native}
+        if solver == "osqp":
+            self.opts.setdefault("polishing", True)
+        entry = SOLVERS.get(solver)
+        self.time_option = None if entry is None else entry.time_limit
         self.n_eq = qp.A.shape[0]
         self.x = None
         mat = sp.csc_matrix if solver in _SPARSE else np.asarray
         self.mat = mat
         self.H = mat(qp.H)
 
-    def update(self, **vectors):
-        for k, v in vectors.items():
-            setattr(self.qp, k, v)
+    def update(self, **vectors: np.ndarray) -> None:
+        self.qp.set(**vectors)
 
     def _problem(self):
         q, mat = self.qp, self.mat
@@ -203,7 +170,7 @@ class Inner:
         from proxsuite import proxqp
 
         opts = dict(opts)
-        budget = int(opts.pop("max_iter", PROXQP_MAX_ITER))
+        budget = int(opts.pop("max_iter"))
         done = steps = 0
         x0, warm = self.x, {}
         box = problem.lb is not None or problem.ub is not None
@@ -227,9 +194,9 @@ class Inner:
     def solve(self, time_limit: float = math.inf) -> InnerResult:
         n = self.qp.n
         opts = self.opts
-        timed = math.isfinite(time_limit) and self.solver in TIME_OPTION
+        timed = math.isfinite(time_limit) and self.time_option is not None
         if timed:
-            opts = dict(opts, **{TIME_OPTION[self.solver]: float(time_limit)})
+            opts = dict(opts, **{self.time_option: float(time_limit)})
         t0 = time.perf_counter()
         it, out_of_time = 0, False
         try:
@@ -264,24 +231,14 @@ class Inner:
                            solve_time=t)
 
 
-def solve(lcp, *, tol, max_iter=None, warm_start=None, time_limit=math.inf, solver: str,
-          formulation=None, accuracy=None, relax=1.0, outer_tol=None, outer_max_iter=200,
-          polish=True, **native) -> BackendResult:
-    """Solve ``lcp`` with qpsolvers' ``solver`` on ``formulation``.
-
-    ``solver`` is set by the registry from the backend name ``"qpsolvers:<solver>"``;
-    ``time_limit`` (seconds) bounds the whole solve; ``native`` goes to
-    ``qpsolvers.solve_problem`` (the solver's own options, checked first where it can be).
-    """
-    _check(solver, native)
-    result = solve_with(
-        lambda qp, eps, mi: Inner(qp, eps, mi, native, solver), lcp,
-        backend=f"qpsolvers:{solver}", tol=tol, max_iter=max_iter, warm_start=warm_start,
-        formulation=formulation, accuracy=accuracy, relax=relax, outer_tol=outer_tol,
-        outer_max_iter=outer_max_iter, polish=polish, time_limit=time_limit,
-        settings_key=(repr(sorted(native.items())),),
-    )
-    result.extras["tolerances"] = ("translated" if solver in TOLERANCES
+def _finish(result: BackendResult, native: dict) -> None:
+    result.extras["tolerances"] = ("translated" if native["solver"] in SOLVERS
                                    else "solver defaults (no translation known)")
     result.extras["qpsolvers_version"] = qpsolvers.__version__
-    return result
+
+
+solve = qp_backend("qpsolvers", Inner, check, label=lambda native: f"qpsolvers:{native['solver']}",
+                   finish=_finish, doc=(
+    "``solver`` is set by the registry from the backend name ``\"qpsolvers:<solver>\"``; "
+    "``native`` goes to ``qpsolvers.solve_problem`` (the solver's own options, checked first "
+    "where it can be; the table in :mod:`lcpfric.backends.qpsolvers_`)."))
