@@ -54,20 +54,14 @@ def _check_run_args(args) -> None:
     import os
     import tempfile
 
-    from .backends import BACKENDS, available_backends
-    from .errors import BackendNotFound, InputError
+    from .backends import require_backend
+    from .errors import InputError
 
     if args.refine < 1:
         raise InputError(f"--refine: must be an integer ≥ 1, got {args.refine}")
     if args.lambda1 is not None and not (math.isfinite(args.lambda1) and args.lambda1 > 0):
         raise InputError(f"--lambda1: must be a finite number > 0, got {args.lambda1}")
-    installed = available_backends()
-    if args.backend not in installed:
-        entry = BACKENDS.get(args.backend)
-        why = ("not installed" + (f" (`pip install 'lcpfric[{entry.extra}]'`)"
-                                  if entry.extra else "")) if entry else "unknown"
-        raise BackendNotFound(f"--backend: {args.backend!r} is {why}; installed backends: "
-                              f"{', '.join(installed)}")
+    require_backend(args.backend, "--backend")
     if args.out is not None:
         try:
             os.makedirs(args.out, exist_ok=True)

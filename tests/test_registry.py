@@ -2,6 +2,8 @@ import numpy as np
 import pytest
 
 import lcpfric
+import lcpfric.backends
+import lcpfric.testing
 from lcpfric import LCP, BackendNotFound, InputError, Status, solve
 from lcpfric.backends import BACKENDS, Entry
 from lcpfric.solution import BackendResult
@@ -59,3 +61,139 @@ def test_a_contact_problem_is_accepted():
                                beta=[-0.5])
     s = solve(p)
     assert s.found and p.forces(s).P[0] == pytest.approx(0.5, abs=1e-14)
+
+
+# --------------------------------------------------------------------------- capabilities
+def _installed(name):
+    if name not in lcpfric.available_backends():
+        pytest.skip(f"backend {name!r} is not installed here")
+
+
+def test_capabilities_of_names_and_functions():
+    from lcpfric.backends import Capabilities, capabilities
+
+    assert capabilities("lemke").returns_basis and not capabilities("lemke").needs_convex
+    for name in ("osqp", "clarabel", "proxqp", "cvxpy", "qpsolvers:osqp"):
+        c = capabilities(name)
+        assert not c.returns_basis and c.needs_convex and c.accuracy and c.warm_start
+    assert capabilities("qpsolvers:nonesuch").tol_floor is None  # runs on its own defaults
+    with pytest.raises(BackendNotFound, match="'nope' is unknown"):
+        capabilities("nope")
+
+    def bare(lcp, **_):
+        return BackendResult(w=np.zeros(lcp.n), status=Status.SOLVED)
+
+    assert capabilities(bare) == Capabilities() and not capabilities(bare).returns_basis
+    bare.capabilities = Capabilities(returns_basis=True, tol_floor=0.0)
+    assert capabilities(bare).returns_basis and capabilities(bare).tol_floor == 0.0
+
+
+def test_backend_info_rows_carry_the_capabilities():
+    from lcpfric.backends import backend_info, capabilities
+
+    rows = backend_info()
+    assert [r["name"] for r in rows][:5] == list(BACKENDS)
+    for row in rows:
+        assert {k: row[k] for k in capabilities(row["name"]).as_dict()} == \
+            capabilities(row["name"]).as_dict()
+
+
+@pytest.mark.parametrize("name", [n for n, e in BACKENDS.items()
+                                  if e.capabilities.returns_basis])
+def test_returns_basis_means_a_warm_start_that_does_not_pivot(name):
+    """``returns_basis``: the solution's basis reproduces its ``w`` (the basic values of the
+    basis system) and a solve warm-started from it on the same LCP makes no pivot."""
+    from lcpfric.backends import capabilities
+
+    _installed(name)
+    assert capabilities(name).returns_basis
+    lcp = lcpfric.testing.random_friction_problem(6, 0.3, m=1, seed=4).lcp()
+    sol = solve(lcp, name)
+    assert sol.found and sol.basis is not None and sol.basis.shape == (lcp.n,)
+    C = np.eye(lcp.n)
+    C[:, sol.basis] = -lcp.M[:, sol.basis]
+    x = np.linalg.solve(C, lcp.r)  # w_B and z_N of that basis
+    scale = max(1.0, float(np.max(np.abs(sol.w))))
+    # the basis system's condition number here is < 1e4 (6 nodes, one rigid body): 1e-9
+    assert np.max(np.abs(np.where(sol.basis, x, 0.0) - sol.w)) <= 1e-9 * scale
+    again = solve(lcp, name, warm_start=sol)
+    assert again.found and again.iterations == 0
+
+
+@pytest.mark.parametrize("name", list(BACKENDS))
+def test_accuracy_flag_says_whether_the_setting_is_taken(name):
+    from lcpfric.backends import capabilities
+
+    _installed(name)
+    prob = lcpfric.testing.random_friction_problem(3, 0.3, seed=1)
+    if capabilities(name).accuracy:
+        assert solve(prob, name, accuracy="low", tol=1e-4).found
+    else:
+        with pytest.raises(InputError, match="accuracy"):
+            solve(prob, name, accuracy="low")
+
+
+@pytest.mark.parametrize("name, read", [
+    ("osqp", lambda inner: inner.solver.settings.eps_abs),
+    ("clarabel", lambda inner: inner.settings.tol_gap_abs),
+    ("proxqp", lambda inner: inner.model.settings.eps_abs),
+])
+def test_tol_floor_is_what_the_native_solver_gets(name, read):
+    """Asked for eps = 1e-15, the native solver object holds the declared floor."""
+    import importlib
+
+    from lcpfric.backends import capabilities
+    from lcpfric.backends.qp import Tresca
+
+    _installed(name)
+    module = importlib.import_module(BACKENDS[name].module)
+    qp = Tresca(lcpfric.testing.random_friction_problem(3, 0.3, seed=1).lcp()).qp()
+    inner = module.Inner(qp, 1e-15, None, {})
+    assert read(inner) == capabilities(name).tol_floor > 0
+
+
+def test_not_found_is_one_message_for_solve_and_the_command_line():
+    from lcpfric.backends import require_backend
+
+    with pytest.raises(BackendNotFound) as by_solve:
+        solve(LCP1, "qpsolvers:nonesuch")
+    with pytest.raises(BackendNotFound) as by_option:
+        require_backend("qpsolvers:nonesuch", "--backend")
+    assert str(by_option.value).replace("--backend", "backend", 1) == str(by_solve.value)
+    assert "pip install 'lcpfric[qp]'" in str(by_solve.value)
+    require_backend("lemke")  # installed: no error
+
+
+ISOLATED_IMPORTS = """
+import importlib, json, pathlib, sys
+import lcpfric.backends
+names = sorted(p.stem for p in pathlib.Path(lcpfric.backends.__file__).parent.glob("*.py"))
+report = {}
+for stem in names:
+    for mod in [m for m in sys.modules if m == "lcpfric" or m.startswith("lcpfric.")]:
+        del sys.modules[mod]  # every lcpfric module anew; numpy, scipy and solvers stay
+    name = "lcpfric.backends" + ("" if stem == "__init__" else "." + stem)
+    try:
+        importlib.import_module(name)
+        report[stem] = "ok"
+    except ModuleNotFoundError as exc:
+        report[stem] = "ok" if not exc.name.startswith("lcpfric") else repr(exc)
+    except Exception as exc:
+        report[stem] = repr(exc)
+print(json.dumps(report))
+"""
+
+
+def test_each_backend_module_imports_first():
+    """No import cycle: each module of lcpfric.backends imports as the first lcpfric module
+    of an interpreter (an optional solver that is not installed counts as fine)."""
+    import json
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", ISOLATED_IMPORTS], capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout.strip().splitlines()[-1])
+    assert len(report) >= 12 and "qp" in report and "_qp_driver" in report
+    assert {k: v for k, v in report.items() if v != "ok"} == {}

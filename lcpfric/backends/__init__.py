@@ -19,6 +19,10 @@ A backend is a module with one function::
 
 Names of the form ``"qpsolvers:<solver>"`` reach any solver qpsolvers reports as installed.
 A callable passed as ``backend`` is used as the backend function itself (the escape hatch).
+
+Each entry declares what its backend can do (:class:`Capabilities`, :func:`capabilities`), so
+that callers decide by capability, not by name: e.g. the stepper predicts each step's basis
+only for a backend whose solutions carry one to pivot from (``returns_basis``).
 """
 
 from __future__ import annotations
@@ -34,8 +38,61 @@ from dataclasses import dataclass
 from ..errors import BackendNotFound, InputError
 from ..lcp import LCP
 from ..solution import BackendResult, Solution, certify
+from ._inner import check_time_limit
+from .native import tol_floor
 
-__all__ = ["available_backends", "solve", "backend_info", "BACKENDS", "default_time_limit"]
+__all__ = ["available_backends", "solve", "backend_info", "BACKENDS", "default_time_limit",
+           "Capabilities", "capabilities", "require_backend", "Entry", "QPSOLVERS_PREFIX"]
+
+BackendFunction = Callable[..., BackendResult]
+
+
+@dataclass(frozen=True)
+class Capabilities:
+    """What a backend can do, declared by its registry entry (or by a backend function's
+    ``capabilities`` attribute).
+
+    Attributes
+    ----------
+    returns_basis : bool
+        Its :class:`~lcpfric.Solution` carries a complementary basis (``sol.basis``) that a
+        solve warm-started from it pivots from (Lemke). A QP backend's polished answer may
+        also name a basis, but its warm start reuses the native solver, not that basis.
+    needs_convex : bool
+        It solves convex formulations only (a nonconvex QP is ``Status.NONCONVEX``).
+    warm_start : bool
+        It accepts a previous ``Solution`` as ``warm_start`` and uses it.
+    accuracy : bool
+        It takes the ``accuracy=`` setting (:data:`lcpfric.backends.qp.ACCURACY`).
+    tol_floor : float or None
+        The smallest inner tolerance its native settings are given
+        (:mod:`lcpfric.backends.native`); a certificate ``tol`` below it is reached only
+        through the polish. 0.0: no floor (pivoting, exact up to round-off); None: unknown
+        (a solver run on its own defaults, or a backend function that does not say).
+    """
+
+    returns_basis: bool = False
+    needs_convex: bool = False
+    warm_start: bool = False
+    accuracy: bool = False
+    tol_floor: float | None = None
+
+    def as_dict(self) -> dict[str, object]:
+        return dict(returns_basis=self.returns_basis, needs_convex=self.needs_convex,
+                    warm_start=self.warm_start, accuracy=self.accuracy,
+                    tol_floor=self.tol_floor)
+
+
+def _qp(solver: str) -> Capabilities:
+    """A QP backend whose inner tolerance reaches ``solver``'s floor."""
+    return Capabilities(needs_convex=True, warm_start=True, accuracy=True,
+                        tol_floor=tol_floor(solver))
+
+
+LEMKE = Capabilities(returns_basis=True, warm_start=True, tol_floor=0.0)
+#: What a backend function that declares nothing is assumed to do: return no basis to pivot
+#: from, take no ``accuracy``, make no use of a warm start, at an unknown floor.
+UNDECLARED = Capabilities()
 
 
 @dataclass(frozen=True)
@@ -44,18 +101,21 @@ class Entry:
     requires: tuple[str, ...]  # importable top-level modules the backend needs
     extra: str | None  # the pip extra that brings them
     summary: str
+    capabilities: Capabilities = UNDECLARED
 
 
 BACKENDS: dict[str, Entry] = {
     "lemke": Entry("lcpfric.backends.lemke", (), None,
-                   "complementary pivoting, lexicographic, warm-startable (numpy/scipy)"),
-    "osqp": Entry("lcpfric.backends.osqp_", ("osqp",), "qp", "OSQP (ADMM) on QP formulations"),
+                   "complementary pivoting, lexicographic, warm-startable (numpy/scipy)", LEMKE),
+    "osqp": Entry("lcpfric.backends.osqp_", ("osqp",), "qp", "OSQP (ADMM) on QP formulations",
+                  _qp("osqp")),
     "clarabel": Entry("lcpfric.backends.clarabel_", ("clarabel",), "qp",
-                      "Clarabel (interior point) on QP formulations"),
+                      "Clarabel (interior point) on QP formulations", _qp("clarabel")),
     "proxqp": Entry("lcpfric.backends.proxqp", ("proxsuite",), "qp",
-                    "ProxSuite ProxQP (augmented Lagrangian) on QP formulations"),
+                    "ProxSuite ProxQP (augmented Lagrangian) on QP formulations", _qp("proxqp")),
     "cvxpy": Entry("lcpfric.backends.cvxpy_", ("cvxpy",), "cvxpy",
-                   "cvxpy model of the same convex problems (reference)"),
+                   "cvxpy model of the same convex problems (reference)",
+                   _qp("clarabel")),  # its default solver
 }
 QPSOLVERS_PREFIX = "qpsolvers:"
 _QPSOLVERS_MODULE = "lcpfric.backends.qpsolvers_"
@@ -85,35 +145,68 @@ def available_backends() -> list[str]:
     return [n for n, e in BACKENDS.items() if _installed(e)] + _qpsolvers_names()
 
 
+def capabilities(backend: str | BackendFunction) -> Capabilities:
+    """What ``backend`` can do: a registry name, a ``"qpsolvers:<solver>"`` name (whether
+    installed or not: the declaration does not import anything) or a backend function (its
+    ``capabilities`` attribute, else :data:`UNDECLARED`). An unknown name raises
+    :class:`~lcpfric.BackendNotFound`."""
+    if callable(backend):
+        caps = getattr(backend, "capabilities", None)
+        return caps if isinstance(caps, Capabilities) else UNDECLARED
+    if isinstance(backend, str) and backend.startswith(QPSOLVERS_PREFIX):
+        return _qp(backend[len(QPSOLVERS_PREFIX):])
+    entry = BACKENDS.get(backend) if isinstance(backend, str) else None
+    if entry is None:
+        raise _not_found(backend)
+    return entry.capabilities
+
+
 def backend_info() -> list[dict]:
-    """One row per known backend: name, installed, extra, summary."""
+    """One row per known backend: name, installed, extra, summary, and its
+    :class:`Capabilities` (one key per field)."""
     rows = [
-        dict(name=n, installed=_installed(e), extra=e.extra, summary=e.summary)
+        dict(name=n, installed=_installed(e), extra=e.extra, summary=e.summary,
+             **e.capabilities.as_dict())
         for n, e in BACKENDS.items()
     ]
-    rows += [dict(name=n, installed=True, extra="qp", summary="through qpsolvers")
+    rows += [dict(name=n, installed=True, extra="qp", summary="through qpsolvers",
+                  **capabilities(n).as_dict())
              for n in _qpsolvers_names()]
     return rows
 
 
-def _resolve(name: str) -> tuple[Callable[..., BackendResult], dict]:
+def _not_found(name: object, what: str = "backend") -> BackendNotFound:
+    """The one error for a backend that cannot be used here: unknown or not installed, the
+    installed ones listed, and the pip extra that brings it where there is one."""
+    entry = BACKENDS.get(name) if isinstance(name, str) else None
+    qps = isinstance(name, str) and name.startswith(QPSOLVERS_PREFIX)
+    if qps:
+        why = f"not installed (qpsolvers solver {name[len(QPSOLVERS_PREFIX):]!r})"
+        extra: str | None = "qp"
+    else:
+        why = "unknown" if entry is None else "not installed"
+        extra = None if entry is None else entry.extra
+    hint = f"; `pip install 'lcpfric[{extra}]'` brings it" if extra else ""
+    return BackendNotFound(
+        f"{what} {name!r} is {why}; installed backends: {available_backends()}{hint}")
+
+
+def require_backend(name: str, what: str = "backend") -> None:
+    """Raise :class:`~lcpfric.BackendNotFound` unless ``name`` is installed here (the message
+    begins with ``what``, e.g. a command-line option's name)."""
+    if name not in available_backends():
+        raise _not_found(name, what)
+
+
+def _resolve(name: str) -> tuple[BackendFunction, dict]:
     if name.startswith(QPSOLVERS_PREFIX):
-        solver = name[len(QPSOLVERS_PREFIX):]
         if name not in _qpsolvers_names():
-            raise BackendNotFound(
-                f"backend {name!r}: qpsolvers solver {solver!r} is not installed here; "
-                f"installed backends: {available_backends()}; "
-                "`pip install 'lcpfric[qp]'` brings qpsolvers and its solvers"
-            )
+            raise _not_found(name)
+        solver = name[len(QPSOLVERS_PREFIX):]
         return importlib.import_module(_QPSOLVERS_MODULE).solve, {"solver": solver}
     entry = BACKENDS.get(name)
     if entry is None or not _installed(entry):
-        why = "unknown" if entry is None else "not installed"
-        hint = (f"; `pip install 'lcpfric[{entry.extra}]'` brings it"
-                if entry is not None and entry.extra else "")
-        raise BackendNotFound(
-            f"backend {name!r} is {why}; installed backends: {available_backends()}{hint}"
-        )
+        raise _not_found(name)
     return importlib.import_module(entry.module).solve, {}
 
 
@@ -124,21 +217,12 @@ def default_time_limit(n: int) -> float:
     return 10.0 + 2e-6 * float(n) ** 2
 
 
-def _check_time_limit(time_limit, n: int) -> float:
-    if time_limit is None:
-        return default_time_limit(n)
-    try:
-        t = float(time_limit)
-    except (TypeError, ValueError):
-        raise InputError(f"time_limit: expected seconds (a number > 0), got {time_limit!r}") \
-            from None
-    if not t > 0:  # also rejects NaN
-        raise InputError(f"time_limit: must be > 0 seconds (math.inf: no limit), got {t!r}")
-    return t
+def _check_time_limit(time_limit: object, n: int) -> float:
+    return default_time_limit(n) if time_limit is None else check_time_limit(time_limit)
 
 
 @functools.lru_cache(maxsize=256)
-def _signature(fn) -> tuple[frozenset, bool, tuple]:
+def _signature(fn: BackendFunction) -> tuple[frozenset, bool, tuple]:
     """``(names, takes **kwargs, keyword-only options)`` of a backend function (cached: an
     inspection costs 0.1 ms, as much as a warm re-solve of a small problem)."""
     try:
@@ -151,12 +235,12 @@ def _signature(fn) -> tuple[frozenset, bool, tuple]:
     return frozenset(params), var, options
 
 
-def _accepts(fn, name: str) -> bool:
+def _accepts(fn: BackendFunction, name: str) -> bool:
     """Whether ``fn`` names the keyword ``name`` in its signature."""
     return name in _signature(fn)[0]
 
 
-def _check_native(fn, label: str, native: dict) -> None:
+def _check_native(fn: BackendFunction, label: str, native: dict) -> None:
     """Options a backend function names explicitly are checked here (a typo gets an
     InputError naming it and the valid ones); a backend that forwards ``**native`` to its
     solver checks them itself (contract item 3)."""
@@ -170,14 +254,14 @@ def _check_native(fn, label: str, native: dict) -> None:
 
 
 def solve(
-    lcp,
-    backend: str | Callable[..., BackendResult] = "lemke",
+    lcp: object,
+    backend: str | BackendFunction = "lemke",
     *,
     tol: float = 1e-10,
     max_iter: int | None = None,
-    warm_start=None,
+    warm_start: object = None,
     time_limit: float | None = None,
-    **native,
+    **native: object,
 ) -> Solution:
     """Solve ``lcp`` with ``backend`` and certify the result.
 
