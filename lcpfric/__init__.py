@@ -26,7 +26,8 @@ Follow a load history from one change of contact status to the next (paper ยง3โ€
 from .backends import available_backends, solve
 from .errors import BackendNotFound, InputError, LcpfricError, ModelError, SolveFailed
 from .io import read_siconos
-from .lcp import LCP, Blocks, Residuals
+from .layout import Layout
+from .lcp import LCP, Residuals
 from .loads import LoadHistory
 from .path import Change, Event, EventKind, Failure, Path, Step
 from .problem import ContactProblem, ContactState, Forces
@@ -36,7 +37,7 @@ from .stepper import follow
 
 __all__ = [
     "LCP",
-    "Blocks",
+    "Layout",
     "Residuals",
     "ContactProblem",
     "ContactState",

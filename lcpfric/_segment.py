@@ -69,7 +69,7 @@ def _start_on(lcp0, basis, g, w0, z0, length, tol, factor=None, scales=None):
 
 def _rate_breakdown(lcp0, sols, w0, z0, atol):
     """A JUMP or BRANCHING event from the rate problem's solutions, or None."""
-    k = lcp0.blocks.k
+    k = lcp0.layout.k
     deg = (w0 <= atol[0]) & (z0 <= atol[1])
     deg_nodes = tuple(sorted({int(i % k) for i in np.flatnonzero(deg[:3 * k])}))
     if len(sols) == 0:
@@ -213,7 +213,7 @@ def sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
                 EventKind.SEGMENT_END if end else EventKind.INCREMENT),
                 sol.basis if sol.basis is not None else np.zeros(lcp1.n, bool),
                 node_status(lcp1, sol.w, sol.z, start=start, load_step=sgn * h,
-                            cert_tol=tol), state, breakdown, rate=rate)
+                            cert_tol=tol, g=g), state, breakdown, rate=rate)
             lam, guesses = lam1, []
             continue
         found = None
@@ -235,7 +235,7 @@ def sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
             state = problem.advance(state, sol, lam1)
             run.record(seg, lam1, sgn * h_try, Event(EventKind.INCREMENT), basis,
                        node_status(lcp_t, sol.w, sol.z, start=start, load_step=sgn * h_try,
-                                   cert_tol=tol), state, breakdown, source, rate)
+                                   cert_tol=tol, g=g), state, breakdown, source, rate)
             lam, guesses = lam1, []
             continue
         x0, dx, mask, h_ev, idx = start
@@ -253,7 +253,7 @@ def sensitivity_segment(run, state, seg, a, b, h0, min_inc, on_breakdown):
         if end:
             ev, guesses = Event(EventKind.SEGMENT_END), []
         else:
-            label = lcp0.blocks.label(idx, "w" if basis[idx] else "z")
+            label = lcp0.layout.label(idx, "w" if basis[idx] else "z")
             ev = Event(EventKind.STATUS_CHANGE, (int(idx % k),), pair=label,
                        expected=_EXPECTED[label.split("[")[0]])
             guesses = _after_event(basis, k, idx, label) if run.predict else []

@@ -75,8 +75,8 @@ class _Base:
             if not d.min() > _SINGULAR * max(d.max(), 1e-300):
                 _, _, vt = np.linalg.svd(K)
                 i = int(self.X[np.argmax(np.abs(vt[-1]))])
-                raise SingularBasis(i, lcp.blocks.label(i, "w" if basis[i] else "z")
-                                    if lcp.blocks is not None else f"column {i}")
+                raise SingularBasis(i, lcp.layout.label(i, "w" if basis[i] else "z")
+                                    if lcp.layout is not None else f"column {i}")
         self.slot = np.full(lcp.n, -1, dtype=np.int64)  # column of U holding j, or −1
         self.U = np.empty((lcp.n, 0), order="F")
         self.used = 0

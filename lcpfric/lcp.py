@@ -1,8 +1,9 @@
 """The linear complementarity problem ``z = M w + r, w ≥ 0, z ≥ 0, wᵀz = 0`` (eq. (40)–(42)).
 
-:class:`LCP` holds ``M`` and ``r`` (validated, read-only), optionally the block layout of
-eq. (43) (which slice of ``w`` is ``P``, ``T+``, ``D_T−``, ``q+``, ``q−``), and computes the
-residuals by which every solve is certified (:mod:`lcpfric.certificate`).
+:class:`LCP` holds ``M`` and ``r`` (validated, read-only), optionally the layout of eq. (43)
+(:class:`~lcpfric.layout.Layout`: what each entry of ``w`` and ``z`` means and, for an LCP of
+a contact problem, its physical data), and computes the residuals by which every solve is
+certified (:mod:`lcpfric.certificate`).
 """
 
 from __future__ import annotations
@@ -14,9 +15,10 @@ import numpy as np
 from . import certificate
 from .certificate import Residuals, Scales, problem_scales
 from .errors import InputError
+from .layout import Layout
 from .scaling import Equilibration, equilibrate, lcp_components, max_normalized
 
-__all__ = ["LCP", "Blocks", "Residuals", "as_matrix", "as_vector"]
+__all__ = ["LCP", "Layout", "Residuals", "as_matrix", "as_vector"]
 
 
 def _real(name: str, value):
@@ -75,40 +77,6 @@ def as_matrix(name: str, value, shape: tuple[int, int] | None = None) -> np.ndar
     return a
 
 
-@dataclass(frozen=True)
-class Blocks:
-    """Block layout of eq. (43): k contact pairs and m rigid-body unknowns.
-
-    ``w = [P, T+, D_T−, q+, q−]`` and ``z = [D_n, D_T+, T−, V+, V−]``, each block of length
-    k (the first three) or m (the last two).
-    """
-
-    k: int
-    m: int = 0
-
-    NAMES_W = ("P", "T+", "D_T-", "q+", "q-")
-    NAMES_Z = ("D_n", "D_T+", "T-", "V+", "V-")
-
-    @property
-    def n(self) -> int:
-        return 3 * self.k + 2 * self.m
-
-    def slice(self, block: int) -> slice:
-        """The slice of block ``block`` (0 … 4) in ``w`` or ``z``."""
-        k, m = self.k, self.m
-        starts = (0, k, 2 * k, 3 * k, 3 * k + m, 3 * k + 2 * m)
-        return slice(starts[block], starts[block + 1])
-
-    def label(self, i: int, of: str = "w") -> str:
-        """A readable name such as ``'P[3]'`` or ``'D_T+[0]'`` for index ``i``."""
-        names = self.NAMES_W if of == "w" else self.NAMES_Z
-        for b in range(5):
-            s = self.slice(b)
-            if s.start <= i < s.stop:
-                return f"{names[b]}[{i - s.start}]"
-        raise IndexError(i)
-
-
 @dataclass(frozen=True, eq=False)
 class LCP:
     """``z = M w + r``, ``w ≥ 0``, ``z ≥ 0``, ``wᵀz = 0``.
@@ -117,19 +85,17 @@ class LCP:
     ----------
     M : (n, n) array_like (dense or scipy.sparse)
     r : (n,) array_like
-    blocks : Blocks, optional
-        The layout of eq. (43) when the LCP comes from a :class:`~lcpfric.ContactProblem`.
-    problem : ContactProblem, optional
-        The structured problem this LCP was built from (QP backends use it for their
-        convex reformulations).
+    layout : Layout, optional
+        The layout of eq. (43) (:mod:`lcpfric.layout`); a :class:`~lcpfric.ContactProblem`
+        gives its LCPs one with its physical data (``μ``, ``B``, ``A``), from which the
+        units are taken and the QP backends build their convex reformulations.
     name : str, optional
         A label for reports.
     """
 
     M: np.ndarray
     r: np.ndarray
-    blocks: Blocks | None = None
-    problem: object | None = field(default=None, repr=False)
+    layout: Layout | None = field(default=None, repr=False)
     name: str = ""
 
     def __post_init__(self):
@@ -139,10 +105,10 @@ class LCP:
         if M.shape[0] == 0:
             raise InputError("M: empty problem (n = 0)")
         r = as_vector("r", self.r, M.shape[0])
-        if self.blocks is not None and self.blocks.n != M.shape[0]:
+        if self.layout is not None and self.layout.n != M.shape[0]:
             raise InputError(
-                f"blocks: layout k={self.blocks.k}, m={self.blocks.m} needs n = "
-                f"{self.blocks.n}, but M is {M.shape[0]}×{M.shape[0]}"
+                f"layout: k={self.layout.k}, m={self.layout.m} needs n = "
+                f"{self.layout.n}, but M is {M.shape[0]}×{M.shape[0]}"
             )
         object.__setattr__(self, "M", M)
         object.__setattr__(self, "r", r)
@@ -157,8 +123,7 @@ class LCP:
         backend recognises it for warm starts) with another right-hand side ``r``."""
         new = object.__new__(LCP)
         for name, value in (("M", self.M), ("r", as_vector("r", r, self.n)),
-                            ("blocks", self.blocks), ("problem", self.problem),
-                            ("name", self.name), ("_shared", self._shared)):
+                            ("layout", self.layout), ("name", self.name), ("_shared", self._shared)):
             object.__setattr__(new, name, value)
         return new
 
@@ -174,15 +139,14 @@ class LCP:
     @property
     def units(self) -> Equilibration:
         """The units in which values of this LCP are judged (:mod:`lcpfric.certificate`)
-        and in which the stepper compares them: the physical ones of its
-        :class:`~lcpfric.ContactProblem` (:meth:`~lcpfric.ContactProblem.units`), else the
+        and in which the stepper compares them: the physical ones of its layout
+        (:meth:`~lcpfric.layout.Layout.units`, when it has the flexibility), else the
         covariant equilibration of ``M``."""
         given = self._shared.get("units")  # e.g. an independent part of a larger LCP's
         if given is not None:
             return given
-        u = getattr(self.problem, "units", None)
-        if u is not None and self.blocks is not None and self.blocks == self.problem.blocks:
-            return u()
+        if self.layout is not None and self.layout.physical:
+            return self.layout.units()
         return self.equilibration
 
     @property
@@ -226,10 +190,9 @@ class LCP:
         return w, z
 
     def _contact(self):
-        check = getattr(self.problem, "contact_residuals", None)
-        if check is None or self.blocks is None:
+        if self.layout is None or not self.layout.physical:
             return None
-        return lambda w, z: check(w, z, self.r)
+        return lambda w, z: self.layout.contact_residuals(w, z, self.r)
 
     def residuals(self, w, z=None) -> Residuals:
         """Residuals of ``w`` (and ``z``; by default ``z = M w + r``), as defined in

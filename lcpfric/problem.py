@@ -34,6 +34,7 @@ exactly.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -41,25 +42,10 @@ import scipy.linalg as sla
 
 from .certificate import ContactResiduals
 from .errors import InputError, ModelError
-from .lcp import LCP, Blocks, as_matrix, as_vector
+from .layout import Forces, Layout
+from .lcp import LCP, as_matrix, as_vector
 
 __all__ = ["ContactProblem", "ContactState", "Forces"]
-
-
-@dataclass(frozen=True)
-class Forces:
-    """Per-node quantities of a solution: totals ``P``, ``S_T``; increments ``D_n`` (the gap
-    after the step), ``D_T``; rigid-body increments ``q``; and the LCP pieces."""
-
-    P: np.ndarray
-    S_T: np.ndarray
-    D_n: np.ndarray
-    D_T: np.ndarray
-    q: np.ndarray
-    T_plus: np.ndarray
-    T_minus: np.ndarray
-    D_T_plus: np.ndarray
-    D_T_minus: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -207,14 +193,17 @@ class ContactProblem:
         """Number of rigid-body unknowns."""
         return self.A_n.shape[1]
 
-    @property
-    def blocks(self) -> Blocks:
-        return Blocks(self.k, self.m)
+    @functools.cached_property
+    def layout(self) -> Layout:
+        """The layout of this problem's LCP, with its physical data (:mod:`lcpfric.layout`)."""
+        return Layout(self.k, self.m, mu=self.mu, B=self.B, A=np.vstack([self.A_n, self.A_t]))
 
-    @property
+    @functools.cached_property
     def B(self) -> np.ndarray:
         """The full flexibility ``[[B_nn, B_nt], [B_tn, B_tt]]`` (2k × 2k)."""
-        return np.block([[self.B_nn, self.B_nt], [self.B_tn, self.B_tt]])
+        B = np.block([[self.B_nn, self.B_nt], [self.B_tn, self.B_tt]])
+        B.setflags(write=False)
+        return B
 
     # ------------------------------------------------------------------ the LCP
     def matrix(self) -> np.ndarray:
@@ -248,127 +237,49 @@ class ContactProblem:
             rt = self.F_t + load * self.dF_t
         else:
             dl = load - state.load
-            B = self.__dict__.get("_B")  # a cache (the frozen problem's data never change)
-            if B is None:
-                B = self.__dict__["_B"] = self.B
-            BF = B @ np.concatenate([state.P, state.S_T])
+            BF = self.B @ np.concatenate([state.P, state.S_T])
             k = self.k
             rn = state.gap - BF[:k] + dl * self.dF_n
             rt = dl * self.dF_t - BF[k:]
-        hf = self.HF + load * self.dHF
-        return np.concatenate([rn, rt, np.zeros(self.k), hf, -hf])
+        return self.layout.rhs(rn, rt, self.HF + load * self.dHF)
+
+    @functools.cached_property
+    def _g(self) -> np.ndarray:
+        g = self.layout.rhs(self.dF_n, self.dF_t, self.dHF)
+        g.setflags(write=False)
+        return g
 
     def load_direction(self) -> np.ndarray:
-        """``g = dr/dλ`` (eq. (56)): exact, the same for every state."""
-        return np.concatenate([self.dF_n, self.dF_t, np.zeros(self.k), self.dHF, -self.dHF])
+        """``g = dr/dλ`` (eq. (56)): exact, the same for every state (read-only)."""
+        return self._g
 
     def lcp(self, state: ContactState | None = None, load: float = 0.0) -> LCP:
         """The LCP of eq. (43)–(44) (see :meth:`rhs` for ``state`` and ``load``).
 
         ``M`` does not depend on the state or the load: it is built and validated once per
         problem, and every LCP of the problem shares it (so warm starts recognise it)."""
-        base = self.__dict__.get("_lcp")
-        if base is None:
-            base = LCP(self.matrix(), self.rhs(state, load), blocks=self.blocks, problem=self,
-                       name=self.name)
-            self.__dict__["_lcp"] = base  # a cache: the dataclass itself stays frozen
-            return base
-        return base.with_rhs(self.rhs(state, load))
+        return self._base_lcp.with_rhs(self.rhs(state, load))
+
+    @functools.cached_property
+    def _base_lcp(self) -> LCP:
+        return LCP(self.matrix(), self.rhs(), layout=self.layout, name=self.name)
 
     # ------------------------------------------------------------------ results
     def forces(self, solution) -> Forces:
         """Per-node ``P, S_T, D_n, D_T, q`` of a :class:`~lcpfric.Solution` (or a pair
-        ``(w, z)``)."""
+        ``(w, z)``): :meth:`lcpfric.layout.Layout.forces`."""
         w, z = (solution.w, solution.z) if hasattr(solution, "w") else solution
-        w, z = np.asarray(w, dtype=float), np.asarray(z, dtype=float)
-        b = self.blocks
-        if w.shape != (b.n,) or z.shape != (b.n,):
-            raise InputError(f"solution: w and z of length {b.n} expected for this problem "
-                             f"(k = {b.k}, m = {b.m}), got {w.shape} and {z.shape}")
-        P, Tp, DTm = (w[b.slice(i)] for i in range(3))
-        Dn, DTp, Tm = (z[b.slice(i)] for i in range(3))
-        q = w[b.slice(3)] - w[b.slice(4)]
-        return Forces(P=P, S_T=Tp - self.mu * P, D_n=Dn, D_T=DTp - DTm, q=q,
-                      T_plus=Tp, T_minus=Tm, D_T_plus=DTp, D_T_minus=DTm)
+        return self.layout.forces(w, z)
 
     def units(self):
-        """Physical units of the LCP's rows and columns (:class:`lcpfric.scaling.
-        Equilibration`), for a force unit of 1: forces (``P``, ``T+``; rows ``T−``) 1, the
-        displacements at node i (``D_T−``; rows ``D_n``, ``D_T+``) its flexibility
-        ``b_i = max(B_nn,ii, B_tt,ii)``, a rigid-body unknown ``q_j`` the largest ``b``
-        over its largest ``|A_ij|``, and its equilibrium rows that ``|A_ij|`` (force times
-        ``A``). All of one kind share one unit, whatever the matrix's pattern: one
-        component. A change of the force or length unit changes them as it changes the
-        quantities, which is what the certificate and the stepper need of their scales
-        (:mod:`lcpfric.certificate`); the matrix's own equilibration (Curtis–Reid) can
-        spread the units of nodes of one kind over orders of magnitude where the
-        flexibility decays along a chain of nodes."""
-        from .scaling import Equilibration
-
-        cached = self.__dict__.get("_units")
-        if cached is not None:
-            return cached
-        k, m = self.k, self.m
-        b = np.maximum(np.abs(np.diag(self.B_nn)), np.abs(np.diag(self.B_tt)))
-        top = float(b.max())
-        b = np.where(b > 0, b, top if top > 0 else 1.0)
-        a = (np.maximum(np.abs(self.A_n), np.abs(self.A_t)).max(axis=0) if m
-             else np.zeros(0))
-        a = np.where(a > 0, a, 1.0)
-        ones = np.ones(k)
-        dw = np.concatenate([ones, ones, b, b.max() / a, b.max() / a])
-        dz = np.concatenate([b, b, ones, a, a])
-        n = 3 * k + 2 * m
-        eq = Equilibration(dz, dw, np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64), 1)
-        self.__dict__["_units"] = eq  # a cache (the frozen problem's data never change)
-        return eq
+        """Physical units of the LCP's rows and columns
+        (:meth:`lcpfric.layout.Layout.units`)."""
+        return self.layout.units()
 
     def contact_residuals(self, w, z, r) -> ContactResiduals:
-        """The contact conditions of ``(w, z)`` (an increment LCP with right-hand side
-        ``r``), node by node in physical terms (:mod:`lcpfric.certificate`).
-
-        Scales: the force scale ``F̄`` is the largest of the forces ``|P|, |S_T|`` and of
-        the data's own (the displacements ``r`` of the gaps and load terms over the largest
-        diagonal flexibility; with rigid bodies also ``|HF|`` over the largest ``|A|``); the
-        displacement scale of node i is its diagonal flexibility times ``F̄``, and the scale of
-        rigid row j the larger of its own terms and ``F̄ max_i |A_ij|``. All change with the
-        units of force and length as the quantities they judge."""
-        f = self.forces((w, z))
-        k, m, mu = self.k, self.m, self.mu
-        flex = np.maximum(np.abs(np.diag(self.B_nn)), np.abs(np.diag(self.B_tt)))
-        top = float(flex.max())
-        flex = np.where(flex > 0, flex, top)
-        data = float(np.abs(r[:2 * k]).max()) / top if top > 0 else 0.0
-        HF = r[3 * k:3 * k + m]
-        if m:
-            amax = float(max(np.abs(self.A_n).max(), np.abs(self.A_t).max()))
-            data = max(data, float(np.abs(HF).max()) / amax)
-        force = max(float(np.abs(f.P).max()), float(np.abs(f.S_T).max()), data)
-        disp = flex * force
-
-        def rel(a, scale):  # max(a, 0) / scale with 0 / 0 = 0 and x / 0 = inf
-            out = np.zeros(np.shape(a))
-            pos, ok = a > 0, np.asarray(scale) > 0
-            np.divide(a, scale, out=out, where=pos & ok)
-            out[pos & ~ok] = np.inf
-            return out
-
-        P, S, Dn, DT = f.P, f.S_T, f.D_n, f.D_T
-        normal = np.minimum(rel(P, force), rel(Dn, disp))
-        slip = np.maximum(np.minimum(rel(DT, disp), rel(S + mu * P, force)),
-                          np.minimum(rel(-DT, disp), rel(mu * P - S, force)))
-        if m:  # each rigid row against its own terms, and at least the force scale's size
-            eq = self.A_n.T @ P + self.A_t.T @ S + HF
-            size = np.abs(self.A_n).T @ np.abs(P) + np.abs(self.A_t).T @ np.abs(S) + np.abs(HF)
-            size = np.maximum(size, force * np.maximum(np.abs(self.A_n), np.abs(self.A_t))
-                              .max(axis=0))
-            equilibrium = rel(np.abs(eq), size)
-        else:
-            equilibrium = np.zeros(0)
-        return ContactResiduals(
-            force=force, displacement=disp, P_negative=rel(-P, force),
-            cone=rel(np.abs(S) - mu * P, force), gap_negative=rel(-Dn, disp), normal=normal,
-            slip=slip, equilibrium=equilibrium)
+        """The contact conditions of ``(w, z)``, node by node
+        (:meth:`lcpfric.layout.Layout.contact_residuals`)."""
+        return self.layout.contact_residuals(w, z, r)
 
     def initial_state(self) -> ContactState:
         """The unloaded state: zero forces, gaps ``beta``, no slip, load 0 (no preload)."""

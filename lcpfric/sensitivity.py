@@ -72,24 +72,24 @@ _NODE_BASIS = {
 
 
 def _blocks(lcp):
-    if lcp.blocks is None:
-        raise InputError("lcp: the sensitivity analysis needs the block layout of eq. (43)")
-    return lcp.blocks.k, lcp.blocks.m
+    if lcp.layout is None:
+        raise InputError("lcp: the sensitivity analysis needs the layout of eq. (43)")
+    return lcp.layout.k, lcp.layout.m
 
 
-def _scales(lcp, w, z, start=None, load_step: float = 0.0):
+def _scales(lcp, w, z, start=None, load_step: float = 0.0, g=None):
     """``(f, d)``: the force scale of the totals and the displacement scale of the
     increment (module docstring); ``start`` holds ``(P, S_T)`` at the increment's start."""
     k, _ = _blocks(lcp)
     P, Tp = w[:k], w[k:2 * k]
-    mu = lcp.problem.mu if lcp.problem is not None else np.zeros(k)
+    mu = lcp.layout.mu
     S = Tp - mu * P
     f = max(np.abs(P).max(), np.abs(S).max(), 1e-300)
     DT = z[k:2 * k] - w[2 * k:3 * k]
     if start is None:
         moved = np.abs(lcp.r[:2 * k]).max()
     else:
-        g = lcp.problem.load_direction()[:2 * k] if lcp.problem is not None else 0.0
+        g = 0.0 if g is None else np.asarray(g)[:2 * k]
         dF = max(np.abs(P - start[0]).max(), np.abs(S - start[1]).max())
         moved = max(abs(load_step) * np.abs(g).max(initial=0.0), dF * _flex(lcp))
     d = max(np.abs(DT).max(), moved, 1e-300)
@@ -98,14 +98,8 @@ def _scales(lcp, w, z, start=None, load_step: float = 0.0):
 
 def _flex(lcp) -> float:
     """The largest diagonal flexibility: displacement per unit force."""
-    p = lcp.problem
-    if p is None:
-        return 0.0
-    cached = p.__dict__.get("_flex")  # a cache on the frozen problem (its data never change)
-    if cached is None:
-        cached = float(max(np.abs(np.diag(p.B_nn)).max(), np.abs(np.diag(p.B_tt)).max()))
-        p.__dict__["_flex"] = cached
-    return cached
+    lay = lcp.layout
+    return float(lay.flexibility.max()) if lay.physical else 0.0
 
 
 _BY_CODE = (NodeStatus.STICK, NodeStatus.OPEN, NodeStatus.SLIP_PLUS, NodeStatus.SLIP_MINUS)
@@ -118,7 +112,7 @@ def _classify(P, DT, p_tol: float, d_tol: float) -> tuple[NodeStatus, ...]:
 
 
 def node_status(lcp, w, z, *, tol: float = 1e-8, start=None, load_step: float = 0.0,
-                cert_tol: float | None = None) -> tuple[NodeStatus, ...]:
+                cert_tol: float | None = None, g=None) -> tuple[NodeStatus, ...]:
     """Status of each node from the values ``(w, z)`` of an increment solution (see the
     module docstring for the rule and its tolerances).
 
@@ -127,7 +121,7 @@ def node_status(lcp, w, z, *, tol: float = 1e-8, start=None, load_step: float = 
     solution was accepted at."""
     k, _ = _blocks(lcp)
     w, z = np.asarray(w, float), np.asarray(z, float)
-    f, d = _scales(lcp, w, z, start, load_step)
+    f, d = _scales(lcp, w, z, start, load_step, g)
     DT = z[k:2 * k] - w[2 * k:3 * k]
     d_tol = np.full(k, tol * d)
     if cert_tol is not None:  # what the certificate cannot tell from zero in the D_T+ rows
@@ -148,7 +142,7 @@ def step_status(lcp, basis, x0, dx, h, *, tol: float = 1e-8) -> tuple[NodeStatus
     xm = x0[:2 * k] + 0.5 * h * dx[:2 * k]  # P, T+ rows at the midpoint (canonical: 0 if
     Pm = np.where(closed, xm[:k], 0.0)  # not basic, and T+ = 0 at open nodes)
     Tm = np.where(closed & b[k:2 * k], xm[k:], 0.0)
-    mu = lcp.problem.mu if lcp.problem is not None else 0.0
+    mu = lcp.layout.mu
     f = max(np.abs(Pm).max(), np.abs(Tm - mu * Pm).max(), 1e-300)
     wr, zr = lcp.point_from_basis(b, dx)
     DT = zr[k:2 * k] - wr[2 * k:3 * k]
@@ -254,7 +248,7 @@ def physical_rates(lcp, basis, dx) -> np.ndarray:
     """``(P', S_T', D_n', D_T', q')`` stacked, from basic rates ``dx`` on ``basis``."""
     k, m = _blocks(lcp)
     w, z = lcp.point_from_basis(basis, dx)
-    mu = lcp.problem.mu
+    mu = lcp.layout.mu
     P, S = w[:k], w[k:2 * k] - mu * w[:k]
     return np.concatenate([P, S, z[:k], z[k:2 * k] - w[2 * k:3 * k],
                            w[3 * k:3 * k + m] - w[3 * k + m:]])

@@ -158,7 +158,7 @@ def _fixed_segment(run, state, seg, a, b, n):
         basis = sol.basis if sol.basis is not None else active_set(
             lcp1, sol.w, sol.z, g, scales=run.scales(lcp1, sol.w)).basis
         status = node_status(lcp1, sol.w, sol.z, start=(state.P, state.S_T),
-                             load_step=lam1 - state.load, cert_tol=run.tol)
+                             load_step=lam1 - state.load, cert_tol=run.tol, g=run.g)
         state = problem.advance(state, sol, lam1)
         kind = EventKind.SEGMENT_END if j == n else EventKind.INCREMENT
         run.record(seg, lam1, (b - a) / n, Event(kind), basis, status, state)

@@ -18,7 +18,7 @@ answer's own variables of its kind. Because the map back is exact, the verdict o
 the same for every scaled copy of a problem, which is the point of the suite.
 
 Nothing here comes from the library except the data types (``LCP``, ``ContactProblem``,
-``Blocks``), the generator ``lcpfric.testing.random_friction_problem`` (data, not
+``Layout``), the generator ``lcpfric.testing.random_friction_problem`` (data, not
 judgement), the Siconos reader and ``lcpfric.solve`` itself. The enumeration of
 complementary bases and the feasibility LP are written here (numpy, scipy.optimize).
 
@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 import lcpfric
-from lcpfric import LCP, Blocks, ContactProblem
+from lcpfric import LCP, ContactProblem, Layout
 from lcpfric.testing import random_friction_problem
 
 SEED = 20240611  # one root seed; every case derives its generator from it and its index
@@ -139,7 +139,7 @@ class Case:
     M0: np.ndarray
     r0: np.ndarray
     scaling: Scaling = field(default_factory=Scaling)
-    blocks: Blocks | None = None
+    blocks: Layout | None = None
     problem0: ContactProblem | None = None  # unit-scale contact problem
     problem: object | None = None  # a callable building the (physically scaled) problem solved
     known: str = "unknown"
@@ -170,7 +170,7 @@ class Case:
         if self.scaling.label == "unit" and self.problem0 is not None and not self.plain:
             return self.problem0.lcp()
         M, r = self.scaling.apply(self.M0, self.r0)
-        return LCP(M, r, blocks=None if self.plain else self.blocks, name=self.name)
+        return LCP(M, r, layout=None if self.plain else self.blocks, name=self.name)
 
     def omega(self) -> np.ndarray:
         """:func:`data_scale` of the unit problem (computed once per unit problem)."""
@@ -186,10 +186,10 @@ class Case:
             return [np.arange(n)], [np.arange(n)]
         b = self.blocks
         idx = np.arange(n)
-        gw = [np.r_[idx[b.slice(0)], idx[b.slice(1)]],  # forces: P, T+
-              np.r_[idx[b.slice(2)], idx[b.slice(3)], idx[b.slice(4)]]]  # D_T−, q±
-        gz = [np.r_[idx[b.slice(0)], idx[b.slice(1)]],  # displacements: D_n, D_T+
-              np.r_[idx[b.slice(2)], idx[b.slice(3)], idx[b.slice(4)]]]  # forces: T−, V±
+        gw = [np.r_[idx[b.P], idx[b.T_plus]],  # forces: P, T+
+              np.r_[idx[b.D_T_minus], idx[b.q_plus], idx[b.q_minus]]]  # D_T−, q±
+        gz = [np.r_[idx[b.P], idx[b.T_plus]],  # displacements: D_n, D_T+
+              np.r_[idx[b.D_T_minus], idx[b.q_plus], idx[b.q_minus]]]  # forces: T−, V±
         return [g for g in gw if g.size], [g for g in gz if g.size]
 
 
@@ -564,7 +564,7 @@ def _case(kind, name, M0, r0, *, enumerate_=True, blocks=None, problem0=None, **
 
 def _problem_case(kind, name, prob: ContactProblem, **kw):
     lcp = prob.lcp()
-    return _case(kind, name, lcp.M, lcp.r, blocks=lcp.blocks, problem0=prob,
+    return _case(kind, name, lcp.M, lcp.r, blocks=lcp.layout.sizes_only(), problem0=prob,
                  enumerate_=lcp.n <= 8, **kw)
 
 
@@ -894,13 +894,13 @@ def base_cases(group: str) -> tuple[Case, ...]:
 
 
 # --------------------------------------------------------------------------- scaled copies
-def _tied(blocks: Blocks, v_rows, v_cols):
+def _tied(blocks: Layout, v_rows, v_cols):
     """Row/column factors that keep the structure of (43) (q− = −q+ columns, V− = −V+
     rows): the q− and V− factors equal the q+ and V+ ones."""
     b = blocks
     R, C = v_rows.copy(), v_cols.copy()
-    R[b.slice(4)] = R[b.slice(3)]
-    C[b.slice(4)] = C[b.slice(3)]
+    R[b.q_minus] = R[b.q_plus]
+    C[b.q_minus] = C[b.q_plus]
     return R, C
 
 

@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import lcpfric
-from lcpfric import Blocks
+from lcpfric import Layout
 
 pytestmark = [  # solvers' own warnings through qpsolvers (HiGHS: no warm start; OSQP: API)
     pytest.mark.filterwarnings("ignore::UserWarning"),
@@ -209,10 +209,10 @@ def _physical(case, w0):
     (D_n, D_T, q), from w0 and z = M0 w0 + r0 (recomputed)."""
     b, mu = case.blocks, case.problem0.mu
     z0 = case.M0 @ w0 + case.r0
-    P, Tp, DTm = (w0[b.slice(i)] for i in range(3))
-    q = w0[b.slice(3)] - w0[b.slice(4)]
+    P, Tp, DTm = w0[b.P], w0[b.T_plus], w0[b.D_T_minus]
+    q = w0[b.q_plus] - w0[b.q_minus]
     F = np.r_[P, Tp - mu * P]
-    D = np.r_[z0[b.slice(0)], z0[b.slice(1)] - DTm, q]
+    D = np.r_[z0[b.P], z0[b.T_plus] - DTm, q]
     return F, D
 
 
@@ -277,7 +277,7 @@ def test_blocks_of_scaled_friction_copies_keep_the_structure():
     case = next(c for c in A.base_cases("friction") if c.blocks.m == 2)
     rc = next(c for c in A.lcp_copies(case) if c.scaling.label == "rc")
     lcp = rc.lcp()
-    b: Blocks = lcp.blocks
-    np.testing.assert_array_equal(lcp.M[:, b.slice(4)], -lcp.M[:, b.slice(3)])
-    np.testing.assert_array_equal(lcp.M[b.slice(4)], -lcp.M[b.slice(3)])
-    np.testing.assert_array_equal(lcp.r[b.slice(4)], -lcp.r[b.slice(3)])
+    b: Layout = lcp.layout
+    np.testing.assert_array_equal(lcp.M[:, b.q_minus], -lcp.M[:, b.q_plus])
+    np.testing.assert_array_equal(lcp.M[b.q_minus], -lcp.M[b.q_plus])
+    np.testing.assert_array_equal(lcp.r[b.q_minus], -lcp.r[b.q_plus])

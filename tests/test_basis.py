@@ -73,7 +73,7 @@ def test_direction_is_memoized_per_vector(lcp_and_basis):
 def test_toggled_gives_every_subset_by_woodbury(lcp_and_basis):
     lcp, basis = lcp_and_basis
     F = BasisFactor(lcp, basis)
-    k = lcp.blocks.k
+    k = lcp.layout.k
     J = np.array([1, k + 1, 2 * k + 1, 4, k + 4])
     T, y = F.toggled(J), F.solve(lcp.r) / F.unit()  # in the scaled units
     checked = 0
@@ -93,7 +93,7 @@ def test_toggled_gives_every_subset_by_woodbury(lcp_and_basis):
 
 def test_singular_basis_is_named(lcp_and_basis):
     lcp, basis = lcp_and_basis
-    k = lcp.blocks.k
+    k = lcp.layout.k
     b = basis.copy()
     i = 2
     b[k + i], b[2 * k + i] = False, True  # D_T+ and D_T− both basic: columns ±e

@@ -77,13 +77,13 @@ def test_certificate_is_invariant_to_units(seed, kind, log_row, log_col, log_all
     k = int(rng.integers(1, 6))
     prob = random_friction_problem(k, rng.uniform(0.05, 1.0, k),
                                                    m=int(rng.integers(0, 3)), seed=seed)
-    lcp = LCP(prob.matrix(), prob.rhs(), blocks=prob.blocks)
+    lcp = LCP(prob.matrix(), prob.rhs(), layout=prob.layout.sizes_only())
     w = _point(lcp, rng, kind)
     n = lcp.n
     R = 10.0 ** (log_row * rng.uniform(-1, 1, n))
     C = 10.0 ** (log_col * rng.uniform(-1, 1, n))
     s = 10.0**log_all
-    other = LCP(s * R[:, None] * lcp.M * C[None, :], s * R * lcp.r, blocks=lcp.blocks)
+    other = LCP(s * R[:, None] * lcp.M * C[None, :], s * R * lcp.r, layout=lcp.layout)
     a, b = lcp.residuals(w), other.residuals(w / C)
     for name in ("w_negative", "z_negative", "complementary", "consistent"):
         x, y = getattr(a, name), getattr(b, name)

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from lcpfric import LCP, Blocks, InputError
+from lcpfric import LCP, InputError, Layout
 
 
 def test_validation_names_the_field():
@@ -15,8 +15,8 @@ def test_validation_names_the_field():
         LCP(np.eye(2), [0, np.inf])
     with pytest.raises(InputError, match="empty"):
         LCP(np.zeros((0, 0)), [])
-    with pytest.raises(InputError, match="blocks"):
-        LCP(np.eye(4), np.zeros(4), blocks=Blocks(1, 1))
+    with pytest.raises(InputError, match="layout"):
+        LCP(np.eye(4), np.zeros(4), layout=Layout(1, 1))
 
 
 def test_frozen_and_read_only():
@@ -54,7 +54,7 @@ def test_basis_matrix_solves_for_basic_values():
 
 
 def test_blocks_layout():
-    b = Blocks(3, 2)
+    b = Layout(3, 2)
     assert b.n == 13
-    assert b.slice(2) == slice(6, 9) and b.slice(4) == slice(11, 13)
+    assert b.D_T_minus == slice(6, 9) and b.q_minus == slice(11, 13)
     assert b.label(7) == "D_T-[1]" and b.label(0, "z") == "D_n[0]"

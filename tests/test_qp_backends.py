@@ -38,10 +38,10 @@ def force_error(prob, sol, ref) -> float:
 def coulomb_violation(prob, lcp, sol) -> float:
     """Coulomb's law checked from the forces alone, with B, A, μ of the problem and the
     LCP's r (not through M): gaps recomputed, then every condition of FORMULATION.md §1."""
-    b = lcp.blocks
+    b = lcp.layout
     F = forces(prob, sol)
-    q = sol.w[b.slice(3)] - sol.w[b.slice(4)]
-    rF = np.concatenate([lcp.r[b.slice(0)], lcp.r[b.slice(1)]])
+    q = sol.w[b.q_plus] - sol.w[b.q_minus]
+    rF = np.concatenate([lcp.r[b.P], lcp.r[b.T_plus]])
     D = prob.B @ F + rF - np.concatenate([prob.A_n @ q, prob.A_t @ q])
     k = prob.k
     P, S, Dn, DT = F[:k], F[k:], D[:k], D[k:]
@@ -52,7 +52,7 @@ def coulomb_violation(prob, lcp, sol) -> float:
         np.max(np.minimum(np.abs(DT), np.abs(S + prob.mu * P * np.sign(DT)))),  # slip rule
     ]
     if prob.m:
-        bad.append(np.max(np.abs(prob.A_n.T @ P + prob.A_t.T @ S + lcp.r[b.slice(3)])))
+        bad.append(np.max(np.abs(prob.A_n.T @ P + prob.A_t.T @ S + lcp.r[b.q_plus])))
     return float(max(bad)) / scale
 
 

@@ -65,7 +65,7 @@ def test_scaled_friction_lcp_is_solved_exactly(seed, k, m, scale):
     were in the problem's units. The answer (w is unchanged by an overall factor) must solve
     the unit problem."""
     unit = friction(k, m, seed).lcp()
-    s = solve(LCP(unit.M * scale, unit.r * scale, blocks=unit.blocks))
+    s = solve(LCP(unit.M * scale, unit.r * scale, layout=unit.layout.sizes_only()))
     assert s.found
     assert violation(unit.M, unit.r, s.w) <= 1e-12
 

@@ -27,7 +27,7 @@ def all_solutions(lcp):
     out = []
     for b, x in complementary_bases(lcp):
         if x.min() >= -1e-13 * max(1.0, np.abs(x).max()):
-            f = lcp.problem.forces(lcp.point_from_basis(b, x))
+            f = lcp.layout.forces(*lcp.point_from_basis(b, x))
             out.append(np.concatenate([f.P, f.S_T, f.D_n, f.D_T]))
     return out
 

@@ -52,11 +52,11 @@ def guess_basis(lcp: LCP, w: np.ndarray, z: np.ndarray, scale=None) -> np.ndarra
     """
     if scale is not None:
         w, z = w / scale[0], z / scale[1]
-    if lcp.blocks is None:
+    if lcp.layout is None:
         return w > z
-    b = lcp.blocks
-    P, Tp, DTm, qp_, qm = (w[b.slice(i)] for i in range(5))
-    Dn, DTp, Tm = (z[b.slice(i)] for i in range(3))
+    b = lcp.layout
+    P, Tp, DTm, qp_, qm = (w[s] for s in (b.P, b.T_plus, b.D_T_minus, b.q_plus, b.q_minus))
+    Dn, DTp, Tm = z[b.D_n], z[b.D_T_plus], z[b.T_minus]
     sp_, sm = DTp - Tp, DTm - Tm
     plus = (sp_ > 0) & (sp_ >= sm)
     minus = ~plus & (sm > 0)
@@ -78,8 +78,8 @@ def guess_units(lcp: LCP) -> tuple[np.ndarray, np.ndarray]:
         d = np.abs(np.asarray(d, dtype=float))
         return np.where(d > 0, d, fallback)
 
-    prob, b = lcp.problem, lcp.blocks
-    if prob is None or b is None or (b.k, b.m) != (prob.k, prob.m):
+    prob = b = lcp.layout
+    if prob is None or not prob.physical:
         big = float(np.max(np.abs(lcp.M)))
         return np.ones(n), positive(np.diag(lcp.M), big if big > 0 else 1.0)
     big = float(np.max(np.abs(prob.B)))
@@ -134,8 +134,9 @@ def polish(lcp: LCP, w: np.ndarray, z: np.ndarray, scaled=None, units=None):
 def _formulation(lcp: LCP, formulation, warm_start):
     name = formulation
     if name is None:
-        prob = lcp.problem
-        name = "tresca" if prob is not None and np.any(prob.mu > 0) else "direct"
+        prob = lcp.layout
+        name = "tresca" if prob is not None and prob.physical and np.any(prob.mu > 0) \
+            else "direct"
     if name not in FORMULATIONS:
         raise InputError(f"formulation: {name!r} is not one of {FORMULATIONS}")
     if name == "direct":
@@ -144,12 +145,12 @@ def _formulation(lcp: LCP, formulation, warm_start):
     if prev is not None and np.shape(prev) != (lcp.n,):
         prev = None  # a solution of another problem: start cold
     if name == "tresca":
-        P0 = None if prev is None else np.asarray(prev)[lcp.blocks.slice(0)]
+        P0 = None if prev is None else np.asarray(prev)[lcp.layout.P]
         return Tresca(lcp, P0)
     if prev is None:
         return Saxce(lcp)
-    f = lcp.problem.forces((np.asarray(prev), np.asarray(warm_start.z)))
-    return Saxce(lcp, lcp.problem.mu * np.abs(f.D_T))
+    f = lcp.layout.forces(np.asarray(prev), np.asarray(warm_start.z))
+    return Saxce(lcp, lcp.layout.mu * np.abs(f.D_T))
 
 
 def _check_time_limit(time_limit) -> float:
@@ -237,7 +238,7 @@ def solve_with(
                     polish_time=run.polish_t, residual_history=run.history,
                     time_limit=time_limit,
                     scales=None if sc is None else dict(flexibility=sc.flex, force=sc.force)),
-        factor=QPState(key=key, problem=lcp.problem, M=lcp.M, inner=inner),
+        factor=QPState(key=key, layout=lcp.layout, M=lcp.M, inner=inner),
     )
 
 
@@ -390,8 +391,8 @@ class _Run:
 def _same_matrix(state: QPState, lcp: LCP) -> bool:
     """The inner solver's matrices are those of ``lcp``: same problem object (the convex
     formulations use only B, A, μ), or an equal ``M`` (direct)."""
-    if state.problem is not lcp.problem:
+    if state.layout is not lcp.layout:
         return False
-    if lcp.problem is not None and state.key[1] != "direct":
+    if lcp.layout is not None and lcp.layout.physical and state.key[1] != "direct":
         return True
     return state.M is lcp.M or np.array_equal(state.M, lcp.M)

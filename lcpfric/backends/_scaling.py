@@ -38,9 +38,9 @@ def _free_rigid_body(sc: _Scaled, blocks) -> _Scaled:
     opposite columns), on which a pivoting method is at the mercy of rounding.
     """
     n = sc.n
-    keep = np.setdiff1d(np.arange(n), np.arange(n)[blocks.slice(4)])
+    keep = np.setdiff1d(np.arange(n), np.arange(n)[blocks.q_minus])
     free = np.zeros(keep.size, dtype=bool)
-    free[blocks.slice(3)] = True
+    free[blocks.q_plus] = True
     return _Scaled(np.asfortranarray(sc.M[np.ix_(keep, keep)]), sc.r[keep], sc.dw[keep],
                    sc.dz[keep], keep, free)
 
@@ -50,13 +50,13 @@ def _crash_basis(sc: _Scaled, blocks) -> np.ndarray | None:
     ``P``/``T+`` whose ``V`` rows are independent (pivoted QR), so that the basis matrix is
     nonsingular. None if the ``V`` rows are rank deficient."""
     k, m = blocks.k, blocks.m
-    V = sc.M[blocks.slice(3)][:, : 2 * k]
+    V = sc.M[blocks.q_plus][:, : 2 * k]
     _, R, piv = sla.qr(V, mode="economic", pivoting=True)
     if m > min(V.shape) or abs(R[m - 1, m - 1]) <= 1e-10 * max(1.0, abs(R[0, 0])):
         return None
     basis = np.zeros(sc.n, dtype=bool)
     basis[piv[:m]] = True
-    basis[blocks.slice(3)] = True
+    basis[blocks.q_plus] = True
     return basis
 
 

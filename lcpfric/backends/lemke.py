@@ -78,7 +78,8 @@ import scipy.linalg as sla
 
 from .._threads import blas_limit
 from ..errors import InputError
-from ..lcp import LCP, Blocks
+from ..layout import Layout
+from ..lcp import LCP
 from ..solution import BackendResult, Status
 from ._crash import crash
 from ._pivoting import _run
@@ -235,14 +236,15 @@ def _parts(lcp: LCP):
 def _sub_blocks(lcp: LCP, I: np.ndarray):
     """The layout of eq. (43) restricted to the indices ``I`` (sorted), when they hold
     whole nodes and whole pairs of rigid-body unknowns; None otherwise."""
-    b = lcp.blocks
+    b = lcp.layout
     if b is None:
         return None
-    parts = [I[(I >= s.start) & (I < s.stop)] - s.start for s in map(b.slice, range(5))]
+    parts = [I[(I >= s.start) & (I < s.stop)] - s.start
+             for s in (b.P, b.T_plus, b.D_T_minus, b.q_plus, b.q_minus)]
     if not (np.array_equal(parts[0], parts[1]) and np.array_equal(parts[0], parts[2])
             and np.array_equal(parts[3], parts[4])):
         return None
-    return Blocks(parts[0].size, parts[3].size) if parts[0].size else None
+    return Layout(parts[0].size, parts[3].size) if parts[0].size else None
 
 
 def _by_parts(lcp: LCP, parts, t0, opts, options):
@@ -260,7 +262,7 @@ def _by_parts(lcp: LCP, parts, t0, opts, options):
             status = status if status is not Status.SOLVED else Status.TIME_LIMIT
             msg = msg or f"time limit reached after {j} of {len(parts)} independent parts"
             break
-        sub = LCP(lcp.M[np.ix_(I, I)], lcp.r[I], blocks=_sub_blocks(lcp, I))
+        sub = LCP(lcp.M[np.ix_(I, I)], lcp.r[I], layout=_sub_blocks(lcp, I))
         sub._shared["equilibration"] = eq.restricted(I)  # the same scales, not a new fit
         sub._shared["pivot_units"] = pu.restricted(I)
         sub._shared["units"] = lcp.units.restricted(I)  # judged in the whole one's units
@@ -286,7 +288,7 @@ def _systems(lcp: LCP, basis, factor, scale: bool, mixed: bool, use_crash: bool,
     """(label, scaled system, starting basis, factor, pivot budget, covering) to try in
     turn: the mixed LCP with ``q`` free from the given basis, else from a crash basis; then
     the LCP as written, cold, and ``restarts`` times more with another covering vector."""
-    n, blocks = lcp.n, lcp.blocks
+    n, blocks = lcp.n, lcp.layout
     if factor is not None and factor.scaled is not None:
         fs = factor.scaled
         keep = fs.keep if fs.keep is not None else slice(None)
@@ -324,8 +326,8 @@ def _reduce(basis, sc: _Scaled, blocks):
     if basis is None or sc.keep is None:
         return basis
     b = basis[sc.keep].copy()
-    q = blocks.slice(3)
-    b[q] = basis[q] | basis[blocks.slice(4)]
+    q = blocks.q_plus
+    b[q] = basis[q] | basis[blocks.q_minus]
     return b if b[q].all() else None
 
 
@@ -406,14 +408,14 @@ def _point(lcp, sc, B, solved: bool):
     if sc.keep is None:
         return wr, basis_r
     # back to (43): q = q+ − q−, with the one of the pair that is non-zero basic
-    b = lcp.blocks
+    b = lcp.layout
     w = np.zeros(lcp.n)
     w[sc.keep] = wr
-    q = wr[b.slice(3)]
-    w[b.slice(3)], w[b.slice(4)] = np.maximum(q, 0.0), np.maximum(-q, 0.0)
+    q = wr[b.q_plus]
+    w[b.q_plus], w[b.q_minus] = np.maximum(q, 0.0), np.maximum(-q, 0.0)
     basis = np.zeros(lcp.n, dtype=bool)
     basis[sc.keep] = basis_r
-    basis[b.slice(3)], basis[b.slice(4)] = q >= 0, q < 0
+    basis[b.q_plus], basis[b.q_minus] = q >= 0, q < 0
     return w, basis
 
 

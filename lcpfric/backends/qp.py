@@ -140,7 +140,7 @@ class QPState:
     """
 
     key: tuple
-    problem: object
+    layout: object
     M: np.ndarray
     inner: object
     extra: dict = field(default_factory=dict)
@@ -256,7 +256,7 @@ def lcp_scaling(lcp: LCP, scales: Scales | None) -> tuple[np.ndarray, np.ndarray
     scaling of ``M`` and of ``r``)."""
     n = lcp.n
     if scales is not None:
-        sw, sz = scales.sigma(lcp.blocks.k)
+        sw, sz = scales.sigma(lcp.layout.k)
         return scales.force * sw, scales.force * sz
     rs = float(np.max(np.abs(lcp.r)))
     rs = rs if rs > 0 else 1.0
@@ -270,17 +270,14 @@ def scaled_matrix(lcp: LCP, sw: np.ndarray, sz: np.ndarray) -> np.ndarray:
 
 # --------------------------------------------------------------------------- formulations
 def _check_structured(lcp: LCP):
-    prob = lcp.problem
-    if prob is None or lcp.blocks is None:
+    prob = lcp.layout
+    if prob is None or not prob.physical:
         raise InputError("formulation: 'tresca' and 'saxce' need an LCP built by a ContactProblem")
-    b = lcp.blocks
-    if (b.k, b.m) != (prob.k, prob.m):
-        raise InputError(f"lcp.blocks: k={b.k}, m={b.m} do not match the problem's "
-                         f"k={prob.k}, m={prob.m}")
+    b = prob
     r = lcp.r
     big = float(np.max(np.abs(r)))  # relative to r's own size: no unit is assumed
-    Vp, Vm = r[b.slice(3)], r[b.slice(4)]
-    if np.max(np.abs(r[b.slice(2)]), initial=0.0) > 1e-14 * big or np.max(
+    Vp, Vm = r[b.q_plus], r[b.q_minus]
+    if np.max(np.abs(r[b.D_T_minus]), initial=0.0) > 1e-14 * big or np.max(
         np.abs(Vp + Vm), initial=0.0
     ) > 1e-14 * float(np.max(np.abs(Vp), initial=0.0)):
         raise InputError("lcp.r: the convex formulations need r of the form of eq. (44) "
@@ -295,11 +292,11 @@ class _Contact:
 
     def __init__(self, lcp: LCP):
         prob = _check_structured(lcp)
-        b = lcp.blocks
+        b = prob
         self.lcp, self.k, self.m, self.mu = lcp, b.k, b.m, prob.mu
         self.B = prob.B
-        self.rF = np.concatenate([lcp.r[b.slice(0)], lcp.r[b.slice(1)]])
-        self.HF = lcp.r[b.slice(3)].copy()
+        self.rF = np.concatenate([lcp.r[b.P], lcp.r[b.T_plus]])
+        self.HF = lcp.r[b.q_plus].copy()
         self.An, self.At = prob.A_n, prob.A_t
         self.Aeq = np.hstack([self.An.T, self.At.T])  # (m, 2k)
         sc = self.scales = contact_scales(self.B, self.rF, self.Aeq, self.HF)
@@ -430,14 +427,13 @@ class Direct:
 
     def __init__(self, lcp: LCP):
         self.lcp = lcp
-        prob = lcp.problem
+        prob = lcp.layout
         scales = None
-        if prob is not None and lcp.blocks is not None and (lcp.blocks.k, lcp.blocks.m) == (
-                prob.k, prob.m):
-            b = lcp.blocks
+        if prob is not None and prob.physical:
+            b = prob
             Aeq = np.hstack([prob.A_n.T, prob.A_t.T])
-            rF = np.concatenate([lcp.r[b.slice(0)], lcp.r[b.slice(1)]])
-            scales = contact_scales(prob.B, rF, Aeq, lcp.r[b.slice(3)])
+            rF = np.concatenate([lcp.r[b.P], lcp.r[b.T_plus]])
+            scales = contact_scales(prob.B, rF, Aeq, lcp.r[b.q_plus])
         self.scales = scales
         self.sw, self.sz = lcp_scaling(lcp, scales)
         self.Ms = scaled_matrix(lcp, self.sw, self.sz)
