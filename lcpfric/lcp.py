@@ -123,7 +123,8 @@ class LCP:
         backend recognises it for warm starts) with another right-hand side ``r``."""
         new = object.__new__(LCP)
         for name, value in (("M", self.M), ("r", as_vector("r", r, self.n)),
-                            ("layout", self.layout), ("name", self.name), ("_shared", self._shared)):
+                            ("layout", self.layout), ("name", self.name),
+                            ("_shared", self._shared)):
             object.__setattr__(new, name, value)
         return new
 
