@@ -101,7 +101,7 @@ class QPState:
     """
 
     key: tuple
-    problem: object
+    layout: object
     M: np.ndarray
     inner: Inner
     extra: dict = field(default_factory=dict)

@@ -33,11 +33,11 @@ def guess_basis(lcp: LCP, w: np.ndarray, z: np.ndarray,
     """
     if scale is not None:
         w, z = w / scale[0], z / scale[1]
-    if lcp.blocks is None:
+    if lcp.layout is None:
         return w > z
-    b = lcp.blocks
-    P, Tp, DTm, qp_, qm = (w[b.slice(i)] for i in range(5))
-    Dn, DTp, Tm = (z[b.slice(i)] for i in range(3))
+    b = lcp.layout
+    P, Tp, DTm, qp_, qm = (w[s] for s in (b.P, b.T_plus, b.D_T_minus, b.q_plus, b.q_minus))
+    Dn, DTp, Tm = z[b.D_n], z[b.D_T_plus], z[b.T_minus]
     sp_, sm = DTp - Tp, DTm - Tm
     plus = (sp_ > 0) & (sp_ >= sm)
     minus = ~plus & (sm > 0)
@@ -59,8 +59,8 @@ def guess_units(lcp: LCP) -> tuple[np.ndarray, np.ndarray]:
         d = np.abs(np.asarray(d, dtype=float))
         return np.where(d > 0, d, fallback)
 
-    prob, b = lcp.problem, lcp.blocks
-    if prob is None or b is None or (b.k, b.m) != (prob.k, prob.m):
+    prob = b = lcp.layout
+    if prob is None or not prob.physical:
         big = float(np.max(np.abs(lcp.M)))
         return np.ones(n), positive(np.diag(lcp.M), big if big > 0 else 1.0)
     big = float(np.max(np.abs(prob.B)))

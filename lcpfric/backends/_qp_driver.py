@@ -28,8 +28,9 @@ MIN_SLICE = 1e-3
 def _formulation(lcp: LCP, formulation: str | None, warm_start: object):
     name = formulation
     if name is None:
-        prob = lcp.problem
-        name = "tresca" if prob is not None and np.any(prob.mu > 0) else "direct"
+        prob = lcp.layout
+        name = "tresca" if prob is not None and prob.physical and np.any(prob.mu > 0) \
+            else "direct"
     if name not in FORMULATIONS:
         raise InputError(f"formulation: {name!r} is not one of {FORMULATIONS}")
     if name == "direct":
@@ -38,12 +39,12 @@ def _formulation(lcp: LCP, formulation: str | None, warm_start: object):
     if prev is not None and np.shape(prev) != (lcp.n,):
         prev = None  # a solution of another problem: start cold
     if name == "tresca":
-        P0 = None if prev is None else np.asarray(prev)[lcp.blocks.slice(0)]
+        P0 = None if prev is None else np.asarray(prev)[lcp.layout.P]
         return Tresca(lcp, P0)
     if prev is None:
         return Saxce(lcp)
-    f = lcp.problem.forces((np.asarray(prev), np.asarray(warm_start.z)))
-    return Saxce(lcp, lcp.problem.mu * np.abs(f.D_T))
+    f = lcp.layout.forces(np.asarray(prev), np.asarray(warm_start.z))
+    return Saxce(lcp, lcp.layout.mu * np.abs(f.D_T))
 
 
 def solve_with(
@@ -120,7 +121,7 @@ def solve_with(
                     polish_time=run.polish_t, residual_history=run.history,
                     time_limit=time_limit,
                     scales=None if sc is None else dict(flexibility=sc.flex, force=sc.force)),
-        factor=QPState(key=key, problem=lcp.problem, M=lcp.M, inner=inner),
+        factor=QPState(key=key, layout=lcp.layout, M=lcp.M, inner=inner),
     )
 
 
@@ -273,9 +274,9 @@ class _Run:
 def _same_matrix(state: QPState, lcp: LCP) -> bool:
     """The inner solver's matrices are those of ``lcp``: same problem object (the convex
     formulations use only B, A, μ), or an equal ``M`` (direct)."""
-    if state.problem is not lcp.problem:
+    if state.layout is not lcp.layout:
         return False
-    if lcp.problem is not None and state.key[1] != "direct":
+    if lcp.layout is not None and lcp.layout.physical and state.key[1] != "direct":
         return True
     return state.M is lcp.M or np.array_equal(state.M, lcp.M)
 
