@@ -7,9 +7,10 @@ iterations; on the LCP of (43) it is a heuristic (friction makes ``M`` non-symme
 not a P-matrix), so its only job is to hand Lemke a starting basis close to the answer: the
 result is whatever Lemke then certifies, and a crash that goes nowhere costs a few LUs.
 
-With the block layout of (43) the step is taken per contact node, between the statuses
-open (two variants, by the sign of the slip), stick, slip+ and slip−, each a set of basic
-``w`` (a primal-dual active set iteration); without it, per variable. The iteration stops
+With the layout of (43) the step is taken per contact node, between the statuses of the
+layout's table (:data:`lcpfric.layout.BASIC`: open, stick, slip+, slip−, each a set of basic
+``w``; an open node in either of its two bases, :data:`~lcpfric.layout.OPEN_Z` on the slip+
+side), a primal-dual active set iteration; without it, per variable. The iteration stops
 when the number of infeasible variables has not decreased for three iterations.
 """
 
@@ -20,45 +21,51 @@ import warnings
 import numpy as np
 import scipy.linalg as sla
 
+from ..layout import OPEN_Z, ORDER, Layout, NodeStatus
 from ._scaling import _Scaled
 
 __all__ = ["crash"]
 
+# the codes of Layout.basis; an open node also carries which of its two bases it is in
+OPEN, STICK, SLIP_PLUS, SLIP_MINUS = (ORDER.index(s) for s in (
+    NodeStatus.OPEN, NodeStatus.STICK, NodeStatus.SLIP_PLUS, NodeStatus.SLIP_MINUS))
 
-# node statuses of (43) and the w that are basic in each (P, T+, D_T−)
-_OPEN_PLUS, _OPEN_MINUS, _STICK, _SLIP_PLUS, _SLIP_MINUS = range(5)
-_BASIC = np.array([[0, 0, 0], [0, 1, 1], [1, 1, 0], [1, 0, 0], [1, 1, 1]], dtype=bool)
 
-
-def _basis_of(status: np.ndarray, sc: _Scaled, blocks) -> np.ndarray:
-    k = blocks.k
+def _basis_of(status: np.ndarray, open_z: np.ndarray, sc: _Scaled, layout: Layout) -> np.ndarray:
+    """The basis of the node statuses (``open_z``: an open node in its every-``z`` basis) on
+    the system ``sc`` (the LCP, or the mixed one with every free ``q`` basic)."""
+    full = layout.basis(status)
+    layout.by_pair(full)[:, open_z & (status == OPEN)] = np.array(OPEN_Z)[:, None]
     basis = np.zeros(sc.n, dtype=bool)
-    for j in range(3):
-        basis[j * k:(j + 1) * k] = _BASIC[status, j]
+    basis[layout.contact] = full[layout.contact]
     if sc.free is not None:
         basis |= sc.free
     return basis
 
 
-def _update(status: np.ndarray, w: np.ndarray, z: np.ndarray, k: int, eps: float) -> np.ndarray:
+def _update(status: np.ndarray, open_z: np.ndarray, w: np.ndarray, z: np.ndarray,
+            layout: Layout, eps: float) -> tuple[np.ndarray, np.ndarray]:
     """Each node to the status its violated sign points to (a primal-dual active set step):
-    a negative P opens, a negative gap closes (sticking), a negative T± slips, a slip
-    against its direction sticks, an open node follows the sign of its slip."""
-    P, Tp, DTm = w[:k], w[k:2 * k], w[2 * k:3 * k]
-    Dn, DTp, Tm = z[:k], z[k:2 * k], z[2 * k:3 * k]
-    new = status.copy()
-    closed = status >= _STICK
-    new[closed & (P < -eps)] = _OPEN_PLUS
+    a negative P opens (in the every-``z`` basis), a negative gap closes (sticking), a
+    negative T± slips, a slip against its direction sticks, an open node follows the sign of
+    its slip (to the basis that holds it)."""
+    P, Tp, DTm = layout.by_pair(w)
+    Dn, DTp, Tm = layout.by_pair(z)
+    new, new_z = status.copy(), open_z.copy()
+    closed = status != OPEN
+    new[closed & (P < -eps)] = OPEN
+    new_z[closed & (P < -eps)] = True
     still = closed & (P >= -eps)
-    new[still & (status == _STICK) & (Tp < -eps)] = _SLIP_PLUS
-    new[still & (status == _STICK) & (Tm < -eps)] = _SLIP_MINUS
-    new[still & (status == _SLIP_PLUS) & (DTp < -eps)] = _STICK
-    new[still & (status == _SLIP_MINUS) & (DTm < -eps)] = _STICK
+    new[still & (status == STICK) & (Tp < -eps)] = SLIP_PLUS
+    new[still & (status == STICK) & (Tm < -eps)] = SLIP_MINUS
+    new[still & (status == SLIP_PLUS) & (DTp < -eps)] = STICK
+    new[still & (status == SLIP_MINUS) & (DTm < -eps)] = STICK
     opened = ~closed
-    new[opened & (Dn < -eps)] = _STICK
-    new[opened & (Dn >= -eps) & (status == _OPEN_PLUS) & (DTp < -eps)] = _OPEN_MINUS
-    new[opened & (Dn >= -eps) & (status == _OPEN_MINUS) & (DTm < -eps)] = _OPEN_PLUS
-    return new
+    new[opened & (Dn < -eps)] = STICK
+    stays = opened & (Dn >= -eps)
+    new_z[stays & open_z & (DTp < -eps)] = False
+    new_z[stays & ~open_z & (DTm < -eps)] = True
+    return new, new_z
 
 
 def _solve_basis(sc: _Scaled, basis: np.ndarray):
@@ -79,16 +86,17 @@ def _solve_basis(sc: _Scaled, basis: np.ndarray):
     return w, z
 
 
-def crash(sc: _Scaled, blocks, *, iters: int = 12, tol: float = 1e-12):
+def crash(sc: _Scaled, layout: Layout | None, *, iters: int = 12,
+          tol: float = 1e-12) -> tuple[np.ndarray | None, int, float]:
     """(basis, iterations, infeasible): the best basis found and how many of its basic
     values are negative (0: it is a solution)."""
     free = sc.free if sc.free is not None else np.zeros(sc.n, dtype=bool)
     eps = tol * max(1.0, float(np.abs(sc.r).max()))
-    structured = blocks is not None and blocks.k
+    structured = layout is not None and layout.k
     if structured:
-        k = blocks.k
-        status = np.where(sc.r[:k] < 0, _STICK, _OPEN_PLUS)
-        basis = _basis_of(status, sc, blocks)
+        status = np.where(sc.r[layout.P] < 0, STICK, OPEN)
+        open_z = np.ones(layout.k, dtype=bool)
+        basis = _basis_of(status, open_z, sc, layout)
     else:
         basis = sc.r < 0
     best, best_count, stall = None, np.inf, 0
@@ -107,8 +115,8 @@ def crash(sc: _Scaled, blocks, *, iters: int = 12, tol: float = 1e-12):
         if stall >= 3:
             return best, it, best_count
         if structured:
-            status = _update(status, w, z, k, eps)
-            new = _basis_of(status, sc, blocks)
+            status, open_z = _update(status, open_z, w, z, layout, eps)
+            new = _basis_of(status, open_z, sc, layout)
         else:
             new = basis.copy()
             new[(w < -eps) & ~free] = False

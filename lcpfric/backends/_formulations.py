@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..layout import Layout
 from ..lcp import LCP
 from ._inner import QP
 
@@ -63,12 +64,17 @@ class Scales:
         """The unit of each rigid-body unknown: ``disp / ‖row_j‖``."""
         return self.disp / self.row
 
-    def sigma(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+    def sigma(self, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
         """``(σ_w, σ_z)`` with ``w = f σ_w ŵ``, ``z = f σ_z ẑ`` for the LCP of eq. (43): the
-        force unit cancels from ``M̂ = σ_z⁻¹ M σ_w``, which depends on ``B`` and ``A`` only."""
-        b, one = self.flex, np.ones(k)
-        sw = np.concatenate([one, one, b * one, b / self.row, b / self.row])
-        sz = np.concatenate([b * one, b * one, one, self.row, self.row])
+        force unit cancels from ``M̂ = σ_z⁻¹ M σ_w``, which depends on ``B`` and ``A`` only.
+        Forces (``P``, ``T+``; rows ``T−``) in units of 1, displacements (``D_T−``; rows
+        ``D_n``, ``D_T+``) of ``b``, ``q_j`` of ``b / ‖row_j‖`` and its rows of ``‖row_j‖``."""
+        b, lay = self.flex, layout
+        sw, sz = np.ones(lay.n), np.ones(lay.n)
+        sw[lay.D_T_minus] = b
+        sz[lay.D_n] = sz[lay.D_T_plus] = b
+        for s in (lay.q_plus, lay.q_minus):
+            sw[s], sz[s] = b / self.row, self.row
         return sw, sz
 
 
@@ -78,7 +84,7 @@ def _norm_inf(A: np.ndarray) -> float:
     return big if big > 0 else 1.0
 
 
-def contact_scales(B, rF, Aeq, HF) -> Scales:
+def contact_scales(B: np.ndarray, rF: np.ndarray, Aeq: np.ndarray, HF: np.ndarray) -> Scales:
     """:class:`Scales` of a contact problem from its own data (see there)."""
     k = rF.shape[0] // 2
     b = _norm_inf(B)
@@ -101,7 +107,7 @@ def lcp_scaling(lcp: LCP, scales: Scales | None) -> tuple[np.ndarray, np.ndarray
     scaling of ``M`` and of ``r``)."""
     n = lcp.n
     if scales is not None:
-        sw, sz = scales.sigma(lcp.layout.k)
+        sw, sz = scales.sigma(lcp.layout)
         return scales.force * sw, scales.force * sz
     rs = float(np.max(np.abs(lcp.r)))
     rs = rs if rs > 0 else 1.0
@@ -118,13 +124,7 @@ def _check_structured(lcp: LCP):
     prob = lcp.layout
     if prob is None or not prob.physical:
         raise InputError("formulation: 'tresca' and 'saxce' need an LCP built by a ContactProblem")
-    b = prob
-    r = lcp.r
-    big = float(np.max(np.abs(r)))  # relative to r's own size: no unit is assumed
-    Vp, Vm = r[b.q_plus], r[b.q_minus]
-    if np.max(np.abs(r[b.D_T_minus]), initial=0.0) > 1e-14 * big or np.max(
-        np.abs(Vp + Vm), initial=0.0
-    ) > 1e-14 * float(np.max(np.abs(Vp), initial=0.0)):
+    if not prob.is_rhs(lcp.r):  # relative to r's own size: no unit is assumed
         raise InputError("lcp.r: the convex formulations need r of the form of eq. (44) "
                          "(zero T− block, V− block = −V+ block)")
     return prob
@@ -137,13 +137,14 @@ class _Contact:
 
     def __init__(self, lcp: LCP):
         prob = _check_structured(lcp)
-        b = prob
-        self.lcp, self.k, self.m, self.mu = lcp, b.k, b.m, prob.mu
+        self.lcp, self.layout = lcp, prob
+        self.k, self.m, self.mu = prob.k, prob.m, prob.mu
         self.B = prob.B
-        self.rF = np.concatenate([lcp.r[b.P], lcp.r[b.T_plus]])
-        self.HF = lcp.r[b.q_plus].copy()
+        gap, Ft, HF = prob.rhs_parts(lcp.r)
+        self.rF = np.concatenate([gap, Ft])
+        self.HF = HF.copy()
         self.An, self.At = prob.A_n, prob.A_t
-        self.Aeq = np.hstack([self.An.T, self.At.T])  # (m, 2k)
+        self.Aeq = prob.A.T  # (m, 2k): the rows [A_nᵀ A_tᵀ]
         sc = self.scales = contact_scales(self.B, self.rF, self.Aeq, self.HF)
         self.sw, self.sz = lcp_scaling(lcp, sc)
         self.Bs = self.B / sc.flex
@@ -246,21 +247,16 @@ def project_cone(P, S, mu):
     return P2, S2
 
 
-def contact_point(c: _Contact, P, S, q) -> tuple[np.ndarray, np.ndarray]:
-    """``(w, z)`` of eq. (43) from forces ``(P, S_T)`` and rigid-body increments ``q``.
-
-    ``w = [P, S_T + μP, max(−D_T, 0), max(q, 0), max(−q, 0)]`` and ``z`` from the same
-    quantities (``D_n``, ``D_T+ = D_T + D_T−``, ``T− = μP − S_T``, ``V± = ±(A_nᵀP + A_tᵀS_T +
-    HF)``), so that ``z = M w + r`` holds to rounding (the certificate checks it).
-    """
-    k, mu = c.k, c.mu
-    D = c.gaps(np.concatenate([P, S]), q)
-    Dn, DT = D[:k], D[k:]
-    DTm = np.maximum(-DT, 0.0)
-    V = c.Aeq @ np.concatenate([P, S]) + c.HF
-    w = np.concatenate([P, S + mu * P, DTm, np.maximum(q, 0.0), np.maximum(-q, 0.0)])
-    z = np.concatenate([Dn, DT + DTm, mu * P - S, V, -V])
-    return w, z
+def contact_point(c: _Contact, P: np.ndarray, S: np.ndarray,
+                  q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(w, z)`` of eq. (43) from forces ``(P, S_T)`` and rigid-body increments ``q``: ``w``
+    by the layout's map (:meth:`Layout.point <lcpfric.layout.Layout.point>`, with the slip
+    ``D_T`` of the gaps :meth:`_Contact.gaps`) and ``z = M w + r``, so that ``z`` is
+    consistent with ``w`` to rounding and carries the gaps and the equilibrium as they are
+    (the certificate judges them)."""
+    D_n, D_T = np.split(c.gaps(np.concatenate([P, S]), q), 2)
+    w, _ = c.layout.point(P, S, D_n, D_T, q)
+    return w, c.lcp.M @ w + c.lcp.r
 
 
 class Direct:
@@ -275,10 +271,8 @@ class Direct:
         prob = lcp.layout
         scales = None
         if prob is not None and prob.physical:
-            b = prob
-            Aeq = np.hstack([prob.A_n.T, prob.A_t.T])
-            rF = np.concatenate([lcp.r[b.P], lcp.r[b.T_plus]])
-            scales = contact_scales(prob.B, rF, Aeq, lcp.r[b.q_plus])
+            gap, Ft, HF = prob.rhs_parts(lcp.r)
+            scales = contact_scales(prob.B, np.concatenate([gap, Ft]), prob.A.T, HF)
         self.scales = scales
         self.sw, self.sz = lcp_scaling(lcp, scales)
         self.Ms = scaled_matrix(lcp, self.sw, self.sz)

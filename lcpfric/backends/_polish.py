@@ -8,6 +8,7 @@ import warnings
 import numpy as np
 import scipy.linalg
 
+from ..layout import ORDER, NodeStatus
 from ..lcp import LCP
 
 __all__ = ["guess_basis", "guess_units", "polish"]
@@ -17,6 +18,8 @@ __all__ = ["guess_basis", "guess_units", "polish"]
 #: scaled units, with room).
 ROUNDOFF = 1e-12
 REFINE = 2  # steps of iterative refinement of the polish solve
+STICK, SLIP_PLUS, SLIP_MINUS = (ORDER.index(s) for s in (
+    NodeStatus.STICK, NodeStatus.SLIP_PLUS, NodeStatus.SLIP_MINUS))  # codes of Layout.basis
 
 
 def guess_basis(lcp: LCP, w: np.ndarray, z: np.ndarray,
@@ -24,25 +27,30 @@ def guess_basis(lcp: LCP, w: np.ndarray, z: np.ndarray,
     """The complementary basis an approximate ``(w, z)`` points to (``True``: ``w_i`` basic).
 
     Decided per node, not per pair, so that the basis matrix stays nonsingular at open nodes
-    (FORMULATION.md §5): contact if ``P > D_n``; slip one way if ``D_T+ − T+ > 0`` (then
-    ``D_T+`` and ``T−`` are basic), the other way if ``D_T− − T− > 0`` (``T+`` and ``D_T−``),
-    else stick (``T+`` and ``T−``); ``q+`` and ``V−`` basic where ``q ≥ 0``, else ``q−`` and
-    ``V+``. A plain LCP (no blocks) uses ``w_i > z_i``. Forces and displacements are compared
-    in the units ``scale = (g_w, g_z)`` (``w / g_w`` against ``z / g_z``, :func:`guess_units`)
-    when given, so that the guess does not depend on the units the problem is written in.
+    (FORMULATION.md §5): the tangential pairs are those of the status the slip points to in
+    the layout's table (:meth:`Layout.basis <lcpfric.layout.Layout.basis>`): slip+ if
+    ``D_T+ − T+ > 0`` (and ``≥ D_T− − T−``), slip− if ``D_T− − T− > 0``, else stick; the
+    normal pair is ``P`` where ``P > D_n`` (contact), else ``D_n``. An open node so gets the
+    basis of :data:`~lcpfric.layout.OPEN_Z` (slip+ side), of ``open`` (slip− side) or its
+    tangential pairs held at ``D_T = 0``. ``q+`` and ``V−`` basic where ``q ≥ 0``, else
+    ``q−`` and ``V+``. A plain LCP (no layout) uses ``w_i > z_i``. Forces and displacements
+    are compared in the units ``scale = (g_w, g_z)`` (``w / g_w`` against ``z / g_z``,
+    :func:`guess_units`) when given, so that the guess does not depend on the units the
+    problem is written in.
     """
     if scale is not None:
         w, z = w / scale[0], z / scale[1]
     if lcp.layout is None:
         return w > z
-    b = lcp.layout
-    P, Tp, DTm, qp_, qm = (w[s] for s in (b.P, b.T_plus, b.D_T_minus, b.q_plus, b.q_minus))
-    Dn, DTp, Tm = z[b.D_n], z[b.D_T_plus], z[b.T_minus]
-    sp_, sm = DTp - Tp, DTm - Tm
+    lay = lcp.layout
+    f = lay.forces(w, z)
+    sp_, sm = f.D_T_plus - f.T_plus, f.D_T_minus - f.T_minus
     plus = (sp_ > 0) & (sp_ >= sm)
     minus = ~plus & (sm > 0)
-    q = qp_ - qm
-    return np.concatenate([P > Dn, ~plus, minus, q >= 0, q < 0])
+    tangential = np.where(plus, SLIP_PLUS, np.where(minus, SLIP_MINUS, STICK))
+    basis = lay.basis(tangential, q_sign=f.q)
+    basis[lay.P] = f.P > f.D_n
+    return basis
 
 
 def guess_units(lcp: LCP) -> tuple[np.ndarray, np.ndarray]:
@@ -59,16 +67,16 @@ def guess_units(lcp: LCP) -> tuple[np.ndarray, np.ndarray]:
         d = np.abs(np.asarray(d, dtype=float))
         return np.where(d > 0, d, fallback)
 
-    prob = b = lcp.layout
-    if prob is None or not prob.physical:
+    lay = lcp.layout
+    if lay is None or not lay.physical:
         big = float(np.max(np.abs(lcp.M)))
         return np.ones(n), positive(np.diag(lcp.M), big if big > 0 else 1.0)
-    big = float(np.max(np.abs(prob.B)))
+    big = float(np.max(np.abs(lay.B)))
     big = big if big > 0 else 1.0
-    dn, dt = positive(np.diag(prob.B_nn), big), positive(np.diag(prob.B_tt), big)
-    one_k, one_m = np.ones(b.k), np.ones(b.m)
-    gw = np.concatenate([one_k, one_k, dt, one_m, one_m])
-    gz = np.concatenate([dn, dt, one_k, one_m, one_m])
+    dn, dt = positive(np.diag(lay.B_nn), big), positive(np.diag(lay.B_tt), big)
+    gw, gz = np.ones(n), np.ones(n)
+    gw[lay.D_T_minus] = dt
+    gz[lay.D_n], gz[lay.D_T_plus] = dn, dt
     return gw, gz
 
 

@@ -49,8 +49,8 @@ def _crash_basis(sc: _Scaled, blocks) -> np.ndarray | None:
     """A complementary basis with every ``q`` basic: ``q`` together with m of the
     ``P``/``T+`` whose ``V`` rows are independent (pivoted QR), so that the basis matrix is
     nonsingular. None if the ``V`` rows are rank deficient."""
-    k, m = blocks.k, blocks.m
-    V = sc.M[blocks.q_plus][:, : 2 * k]
+    m = blocks.m
+    V = sc.M[blocks.q_plus][:, blocks.displacements]  # the V rows' P and T+ columns
     _, R, piv = sla.qr(V, mode="economic", pivoting=True)
     if m > min(V.shape) or abs(R[m - 1, m - 1]) <= 1e-10 * max(1.0, abs(R[0, 0])):
         return None

@@ -108,6 +108,7 @@ class LemkeFactor:
     Kinv: np.ndarray  # of the scaled system
     scaled: _Scaled | None = None
     basis: np.ndarray | None = None
+    layout: Layout | None = None  # of the LCP as given
 
     def solve(self, v: np.ndarray) -> np.ndarray:
         """``C⁻¹ v`` for the basis matrix ``C`` of ``basis`` (``LCP.basis_matrix``): the
@@ -119,10 +120,8 @@ class LemkeFactor:
         n = self.M.shape[0]
         if sc.keep is not None:
             # the mixed system: per rigid-body unknown j, the equation row is V+_j where
-            # q+_j is basic and V−_j (= −V+_j in (43)) where q−_j is
-            m = int(np.count_nonzero(sc.free))
-            k = (n - 2 * m) // 3
-            qp, qm = slice(3 * k, 3 * k + m), slice(3 * k + m, n)
+            # q+_j is basic and V−_j (= −V+_j in (43)) where q−_j is (q+ keeps its place)
+            qp, qm = self.layout.q_plus, self.layout.q_minus
             minus = self.basis[qm][:, None]
             Vk = V[sc.keep].copy()
             Vk[qp] = np.where(minus, -V[qm], V[qp])
@@ -415,7 +414,8 @@ def _point(lcp, sc, B, solved: bool):
     w[b.q_plus], w[b.q_minus] = np.maximum(q, 0.0), np.maximum(-q, 0.0)
     basis = np.zeros(lcp.n, dtype=bool)
     basis[sc.keep] = basis_r
-    basis[b.q_plus], basis[b.q_minus] = q >= 0, q < 0
+    # q+ or q− basic by the sign of q, as the layout's table has it (its node part unused)
+    basis[b.rigid] = b.basis(np.zeros(b.k, dtype=np.int64), q_sign=q)[b.rigid]
     return w, basis
 
 
@@ -427,7 +427,8 @@ def _result(lcp, sc, B, status, it, msg, extras, t0):
     p = B.p
     fac = None
     if solved:
-        fac = LemkeFactor(lcp.M, B.xs[:p].copy(), B.rs[:p].copy(), B.Kinv.copy(), sc, basis)
+        fac = LemkeFactor(lcp.M, B.xs[:p].copy(), B.rs[:p].copy(), B.Kinv.copy(), sc, basis,
+                          lcp.layout)
     return BackendResult(
         w=w, status=status, z=None, iterations=it, solve_time=time.perf_counter() - t0,
         basis=basis if solved else None, extras=extras, message=msg,
