@@ -166,7 +166,8 @@ class _Contact:
             D -= self.Aeqs.T @ qs
         return D
 
-    def unscale(self, P, S, qs):
+    def unscale(self, P: np.ndarray, S: np.ndarray,
+                qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``contact_point`` of the scaled forces ``P / f``, ``S / f`` and ``q̂``."""
         f = self.scales.force
         q = self.scales.q * qs if self.m else np.zeros(0)
@@ -194,13 +195,13 @@ class Tresca(_Contact):
                   C=np.zeros((0, 2 * k)), l=np.zeros(0), u=np.zeros(0),
                   lb=np.concatenate([np.zeros(k), -g]), ub=np.concatenate([np.full(k, np.inf), g]))
 
-    def advance(self, x, q, omega):
+    def advance(self, x: np.ndarray, q: np.ndarray, omega: float) -> dict[str, np.ndarray]:
         self.F = x.copy() if self.F is None or omega == 1.0 else (1 - omega) * self.F + omega * x
         self.bound = self._bound(self.F[: self.k])
         return dict(lb=np.concatenate([np.zeros(self.k), -self.bound]),
                     ub=np.concatenate([np.full(self.k, np.inf), self.bound]))
 
-    def point(self, x, q):
+    def point(self, x: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         k = self.k
         P = np.maximum(x[:k], 0.0)
         S = np.clip(x[k:], -self.bound, self.bound)
@@ -226,18 +227,18 @@ class Saxce(_Contact):
     def _g(self):
         return self.rFs + np.concatenate([self.s, np.zeros(self.k)])
 
-    def advance(self, x, q, omega):
+    def advance(self, x: np.ndarray, q: np.ndarray, omega: float) -> dict[str, np.ndarray]:
         D_T = self.gaps_scaled(x, q)[self.k:]
         s_new = self.mu * np.abs(D_T)
         self.s = s_new if omega == 1.0 else (1 - omega) * self.s + omega * s_new
         return dict(g=self._g())
 
-    def point(self, x, q):
+    def point(self, x: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         P, S = project_cone(x[: self.k], x[self.k:], self.mu)
         return self.unscale(P, S, q)
 
 
-def project_cone(P, S, mu):
+def project_cone(P: np.ndarray, S: np.ndarray, mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Projection of each ``(P_i, S_i)`` onto the cone ``|S| ≤ μ P`` (2D, closed form)."""
     inside = np.abs(S) <= mu * P
     polar = mu * np.abs(S) <= -P
@@ -283,6 +284,6 @@ class Direct:
         return QP(H=M + M.T, g=r.copy(), A=np.zeros((0, n)), b=np.zeros(0), C=M, l=-r,
                   u=np.full(n, np.inf), lb=np.zeros(n), ub=np.full(n, np.inf))
 
-    def point(self, x, q):
+    def point(self, x: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         w = self.sw * np.maximum(x, 0.0)
         return w, self.lcp.M @ w + self.lcp.r

@@ -54,7 +54,7 @@ def solve_with(
     backend: str,
     tol: float,
     max_iter: int | None,
-    warm_start,
+    warm_start: object,
     formulation: str | None,
     accuracy: str | None,
     relax: float = 1.0,
@@ -203,7 +203,7 @@ class _Run:
         self.polish_t += time.perf_counter() - t0
         return ok
 
-    def loop(self):
+    def loop(self) -> None:
         form, lcp, last_guess = self.form, self.lcp, None
         for outer in range(1, self.limit + 1):
             remaining = self._remaining()

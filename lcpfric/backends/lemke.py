@@ -71,7 +71,6 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
@@ -82,6 +81,7 @@ from ..layout import Layout
 from ..lcp import LCP
 from ..solution import BackendResult, Status
 from ._crash import crash
+from ._factor import LemkeFactor, warm_basis
 from ._pivoting import _run
 from ._scaling import _crash_basis, _free_rigid_body, _Scaled, normalized
 
@@ -93,87 +93,14 @@ _THREADS_FROM_N = 200  # below this size pinning costs more than it saves
 _MARGIN = 0.01
 
 
-@dataclass(frozen=True, eq=False)
-class LemkeFactor:
-    """The final basis of a Lemke solve and the inverse of its reduced matrix ``K``.
-
-    ``xs`` lists the basic ``w`` indices of the system pivoted on (``scaled``: equilibrated,
-    possibly the mixed LCP) in the order of ``Kinv``'s rows, ``rs`` the rows in the order of
-    its columns; ``basis`` is the final basis of the LCP as given.
-    """
-
-    M: np.ndarray
-    xs: np.ndarray
-    rs: np.ndarray
-    Kinv: np.ndarray  # of the scaled system
-    scaled: _Scaled | None = None
-    basis: np.ndarray | None = None
-    layout: Layout | None = None  # of the LCP as given
-
-    def solve(self, v: np.ndarray) -> np.ndarray:
-        """``C⁻¹ v`` for the basis matrix ``C`` of ``basis`` (``LCP.basis_matrix``): the
-        basic values for right-hand side ``v`` (a vector, or a matrix of columns), in
-        O(n p) per column, with no factorization."""
-        sc = self.scaled
-        v = np.asarray(v, dtype=float)
-        V = v[:, None] if v.ndim == 1 else v
-        n = self.M.shape[0]
-        if sc.keep is not None:
-            # the mixed system: per rigid-body unknown j, the equation row is V+_j where
-            # q+_j is basic and V−_j (= −V+_j in (43)) where q−_j is (q+ keeps its place)
-            qp, qm = self.layout.q_plus, self.layout.q_minus
-            minus = self.basis[qm][:, None]
-            Vk = V[sc.keep].copy()
-            Vk[qp] = np.where(minus, -V[qm], V[qp])
-        else:
-            Vk = V
-        Vt = Vk / sc.dz[:, None]
-        XX = self.Kinv @ Vt[self.rs]
-        Wt = np.zeros_like(Vt)
-        Wt[self.xs] = XX
-        XX += self.Kinv @ (Vt + sc.M @ Wt)[self.rs]  # one step of refinement
-        Wt[self.xs] = XX  # (products with all of M: no copy of its basic columns)
-        Zt = Vt + sc.M @ Wt
-        basic = np.zeros(sc.n, dtype=bool)
-        basic[self.xs] = True
-        X_red = np.where(basic[:, None], Wt * sc.dw[:, None], Zt * sc.dz[:, None])
-        if sc.keep is None:
-            X = X_red
-        else:
-            X = np.zeros((n, V.shape[1]))
-            X[sc.keep] = X_red
-            q, other = X_red[qp], V[qp] + V[qm]  # the other V: v_{V±} − (−v_{V∓})
-            X[qp] = np.where(minus, other, q)
-            X[qm] = np.where(minus, -q, other)
-        return X[:, 0] if v.ndim == 1 else X
-
-
-def _warm_basis(lcp: LCP, warm_start):
-    """(basis bool array, factor or None) from a ``warm_start`` argument."""
-    if warm_start is None:
-        return None, None
-    factor = getattr(warm_start, "factor", None)
-    basis = getattr(warm_start, "basis", warm_start)
-    if basis is None:
-        return None, None
-    basis = np.asarray(basis, dtype=bool)
-    if basis.shape != (lcp.n,):
-        raise InputError(f"warm_start: basis of length {basis.shape} for an LCP of size {lcp.n}")
-    if isinstance(factor, LemkeFactor) and (
-        factor.M is lcp.M or (factor.M.shape == lcp.M.shape and np.array_equal(factor.M, lcp.M))
-    ):
-        return basis, factor
-    return basis, None
-
-
 def solve(
     lcp: LCP,
     *,
     tol: float = 1e-10,
     max_iter: int | None = None,
-    warm_start=None,
+    warm_start: object = None,
     time_limit: float = math.inf,
-    covering=None,
+    covering: np.ndarray | None = None,
     check_every: int = 25,
     refactor_tol: float = 1e-9,
     pivot_tol: float = 1e-9,
@@ -192,7 +119,7 @@ def solve(
     d = None if covering is None else np.asarray(covering, dtype=float)
     if d is not None and (d.shape != (n,) or not np.all(d > 0) or not np.all(np.isfinite(d))):
         raise InputError(f"covering: expected {n} positive finite entries")
-    basis, factor = _warm_basis(lcp, warm_start)
+    basis, factor = warm_basis(lcp, warm_start)
     rng = np.random.default_rng(seed)
     opts = dict(cap_iter=cap_iter, check_every=check_every, refactor_tol=refactor_tol,
                 pivot_tol=pivot_tol, rng=rng, tol=tol, art_rule=artificial_leaves_on_tie,

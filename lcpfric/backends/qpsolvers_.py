@@ -67,7 +67,7 @@ _PROXQP_DATA = {"H", "g", "A", "b", "C", "l", "u", "l_box", "u_box", "x"}  # pas
 
 
 @functools.cache
-def settings_names(solver: str):
+def settings_names(solver: str) -> frozenset[str] | None:
     """The native options qpsolvers' ``solver`` accepts, read from the solver itself, or
     None for a solver this backend cannot list (its options pass unchecked; HiGHS is
     checked name by name instead, :func:`~lcpfric.backends.native.highs_knows`)."""
