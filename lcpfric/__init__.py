@@ -26,35 +26,26 @@ Follow a load history from one change of contact status to the next (paper ยง3โ€
 from .backends import available_backends, solve
 from .errors import BackendNotFound, InputError, LcpfricError, ModelError, SolveFailed
 from .io import read_siconos
-from .layout import Layout
-from .lcp import LCP, Residuals
-from .loads import LoadHistory
-from .path import Change, Event, EventKind, Failure, Path, Step
-from .problem import ContactProblem, ContactState, Forces
-from .sensitivity import NodeStatus
+from .layout import NodeStatus
+from .lcp import LCP
+from .problem import ContactProblem
 from .solution import Solution, Status
-from .stepper import follow
+from .stepping import LoadHistory, Path, follow
 
+# What a user types; the records (a path's steps and events, a solution's residuals, the
+# LCP's layout) are reached through their modules: lcpfric.stepping, lcpfric.certificate,
+# lcpfric.layout, lcpfric.problem.
 __all__ = [
+    "solve",
+    "follow",
     "LCP",
-    "Layout",
-    "Residuals",
     "ContactProblem",
-    "ContactState",
-    "Forces",
+    "LoadHistory",
+    "read_siconos",
+    "available_backends",
     "Solution",
     "Status",
-    "solve",
-    "available_backends",
-    "read_siconos",
-    "LoadHistory",
-    "follow",
     "Path",
-    "Step",
-    "Event",
-    "EventKind",
-    "Change",
-    "Failure",
     "NodeStatus",
     "LcpfricError",
     "InputError",

@@ -219,9 +219,10 @@ class Layout:
         return int(i) % self.k if i < 3 * self.k else None
 
     def pairs_of(self, nodes) -> np.ndarray:
-        """The indices of the three pairs of each of ``nodes`` (pairs of one kind together)."""
+        """The indices of the three pairs of each of ``nodes``, node by node: ``[P, T+, D_T−]``
+        of the first node, then of the next …"""
         nodes = np.asarray(nodes, dtype=np.int64)
-        return (nodes[None, :] + self.k * np.arange(3)[:, None]).ravel()
+        return (nodes[:, None] + self.k * np.arange(3)[None, :]).ravel()
 
     def label(self, i: int, of: str = "w") -> str:
         """A readable name such as ``'P[3]'`` or ``'D_T+[0]'`` for index ``i``."""

@@ -112,7 +112,7 @@ class Solution:
 
 
 class _Deferred:
-    """A solution's :class:`~lcpfric.Residuals`, computed when first read: ``found`` is
+    """A solution's :class:`~lcpfric.certificate.Residuals`, computed when first read: ``found`` is
     decided by the exact but cheaper test (:meth:`LCP.passes`, one product with ``M``
     where the answer is clear), the full report (four more passes over ``M``) only when
     someone looks at it. Reads as the Residuals it stands for."""

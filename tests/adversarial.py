@@ -36,7 +36,8 @@ from pathlib import Path
 import numpy as np
 
 import lcpfric
-from lcpfric import LCP, ContactProblem, Layout
+from lcpfric import LCP, ContactProblem
+from lcpfric.layout import Layout
 from lcpfric.testing import random_friction_problem
 
 SEED = 20240611  # one root seed; every case derives its generator from it and its index

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from lcpfric.layout import NodeStatus
 from lcpfric.lcp import LCP
-from lcpfric.sensitivity import NodeStatus
 from lcpfric.solution import BackendResult, Status
 from lcpfric.testing import complementary_bases
 

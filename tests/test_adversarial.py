@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import lcpfric
-from lcpfric import Layout
+from lcpfric.layout import Layout
 
 pytestmark = [  # solvers' own warnings through qpsolvers (HiGHS: no warm start; OSQP: API)
     pytest.mark.filterwarnings("ignore::UserWarning"),

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import lcpfric
-from lcpfric.basis import BasisFactor, SingularBasis
 from lcpfric.errors import InputError
+from lcpfric.stepping.basis import BasisFactor, SingularBasis
 from lcpfric.testing import random_friction_problem
 
 

@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from lcpfric import LCP, InputError, Layout
+from lcpfric import LCP, InputError
+from lcpfric.layout import Layout
 
 
 def test_validation_names_the_field():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from lcpfric.errors import InputError
-from lcpfric.loads import LoadHistory
+from lcpfric.stepping.loads import LoadHistory
 
 
 def test_example1_history_and_cycles():

@@ -23,7 +23,7 @@ from test_lemke import friction  # the random friction LCPs in which cases 3 wer
 
 import lcpfric
 from lcpfric import LCP, ContactProblem, InputError, Status, follow, solve, springs
-from lcpfric.path import EventKind
+from lcpfric.stepping.path import EventKind
 
 
 def violation(M, r, w, *, z=None):

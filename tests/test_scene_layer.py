@@ -13,10 +13,10 @@ from conftest import options_of, tol_of
 import lcpfric
 from lcpfric.cli import main
 from lcpfric.errors import InputError
+from lcpfric.layout import NodeStatus
 from lcpfric.scenes import SCENES
 from lcpfric.scenes.layer import COMNINOU_BARBER, PAPER, layer, reload_threshold, run
 from lcpfric.scenes.report import backend_rows, comparison_rows, event_rows
-from lcpfric.sensitivity import NodeStatus
 from lcpfric.testing import time_limit
 
 

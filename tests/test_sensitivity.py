@@ -7,18 +7,12 @@ from brute import brute, independent_status
 
 import lcpfric
 from lcpfric import springs
+from lcpfric.layout import NodeStatus
 from lcpfric.problem import ContactState
-from lcpfric.rate import active_set, rate_solutions
-from lcpfric.sensitivity import (
-    NodeStatus,
-    SingularBasis,
-    basic_values,
-    basis_status,
-    node_status,
-    physical_rates,
-    ratio_test,
-)
-from lcpfric.stepper import follow
+from lcpfric.stepping import follow
+from lcpfric.stepping.basis import SingularBasis
+from lcpfric.stepping.rate import active_set, rate_solutions
+from lcpfric.stepping.sensitivity import basic_values, node_status, ratio_test
 from lcpfric.testing import complementary_bases
 
 
@@ -44,7 +38,7 @@ PROBLEMS = [springs.one_node(), springs.two_nodes(), springs.three_nodes()]
 # (problem, solver for the independent solves): enumeration for the tiny ones, Lemke beyond
 WITH_SOLVER = [(p, brute) for p in PROBLEMS] + [(springs.block(9), "lemke"),
                                                  (springs.chain(20, seed=1), "lemke")]
-HISTORY = lcpfric.loads.LoadHistory([0, 1, -1, 1])
+HISTORY = lcpfric.stepping.LoadHistory([0, 1, -1, 1])
 
 
 # ---------------------------------------------------------------- the ratio test
@@ -79,7 +73,8 @@ def test_dx_dlambda_matches_central_differences(prob, solver):
         state = start_state(prev)
         lcp0 = prob.lcp(state, prev.load)
         (dx,) = basic_values(lcp0, step.basis, sgn * g)
-        rate = sgn * physical_rates(lcp0, step.basis, dx)  # d(P, S_T, D_n, D_T, q)/dλ
+        # d(P, S_T, D_n, D_T, q)/dλ
+        rate = sgn * lcp0.layout.rates(*lcp0.point_from_basis(step.basis, dx))
         # inside a step the solution is linear in λ, so a wide central difference is
         # exact and only the solves' round-off (≈ 1e-13) divided by 2 eps remains
         mid, eps = prev.load + 0.5 * step.increment, 0.25 * abs(step.increment)
@@ -151,7 +146,7 @@ def test_directional_basis_equals_small_trial_increment(prob, solver):
         sols = rate_solutions(lcp0, w0, z0, sgn * g)
         if sols is not None:  # None: too many degenerate nodes to enumerate
             assert len(sols) == 1  # these models are below their critical friction
-            assert basis_status(lcp0, sols[0].basis) == small
+            assert lcp0.layout.statuses(sols[0].basis) == small
             enumerated += 1
     assert checked >= 5 and enumerated >= 3  # several events per model
 
@@ -163,7 +158,7 @@ def test_active_set_from_values_decides_degenerate_pairs_by_the_rate_problem():
     path = follow(prob, HISTORY)
     g = prob.load_direction()
     for prev, step, nxt in zip(path.steps[:-2], path.steps[1:-1], path.steps[2:], strict=True):
-        if step.event.kind is not lcpfric.path.EventKind.STATUS_CHANGE:
+        if step.event.kind is not lcpfric.stepping.EventKind.STATUS_CHANGE:
             continue
         lcp = prob.lcp(start_state(prev), step.load)  # the increment ending at the event
         sol = lcpfric.solve(lcp)
@@ -171,7 +166,7 @@ def test_active_set_from_values_decides_degenerate_pairs_by_the_rate_problem():
         aset = active_set(lcp, sol.w, sol.z, sgn * g)
         assert aset.degenerate.any()
         # continuing the same increment past the event: the status of the next step
-        assert basis_status(lcp, aset.basis) == nxt.status
+        assert lcp.layout.statuses(aset.basis) == nxt.status
 
 
 # ---------------------------------------------------------------- existence of the rate problem
@@ -200,5 +195,5 @@ def test_rate_problem_has_no_solution_above_critical_friction():
 def test_rate_problem_is_unique_below_critical_friction():
     B = springs.one_node(k_s=3.0).B
     prob, path = _limit_state(0.6 * B[0, 0] / abs(B[0, 1]))
-    assert path.complete and not path.events([lcpfric.path.EventKind.JUMP,
-                                               lcpfric.path.EventKind.BRANCHING])
+    assert path.complete and not path.events([lcpfric.stepping.EventKind.JUMP,
+                                               lcpfric.stepping.EventKind.BRANCHING])

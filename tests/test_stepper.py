@@ -9,11 +9,11 @@ from brute import brute, independent_status
 import lcpfric
 from lcpfric import springs
 from lcpfric.errors import InputError, SolveFailed
-from lcpfric.loads import LoadHistory
-from lcpfric.path import EventKind
-from lcpfric.sensitivity import NodeStatus
+from lcpfric.layout import NodeStatus
 from lcpfric.solution import BackendResult, Status
-from lcpfric.stepper import follow
+from lcpfric.stepping import follow
+from lcpfric.stepping.loads import LoadHistory
+from lcpfric.stepping.path import EventKind
 from lcpfric.testing import complementary_bases
 
 CYCLE = LoadHistory([0, 1, -1, 1])  # loading, unloading through zero, reloading
@@ -256,7 +256,7 @@ def test_branching_above_critical_friction_and_none_below():
     assert found and found[0][1].nodes == (0,) and "3 solutions" in found[0][1].message
     step = found[0][0]
     prev = path.steps[step.index - 1]
-    state = lcpfric.ContactState(prev.load, prev.P, prev.S_T, prev.D_n, prev.slip, prev.q)
+    state = lcpfric.problem.ContactState(prev.load, prev.P, prev.S_T, prev.D_n, prev.slip, prev.q)
     eps = 1e-6
     near = [d for d in _solutions_near(prob, state, prev.load + eps, eps) if d < 10]
     assert len(near) == 3  # independent: three increment solutions within O(ε) of the state

@@ -1,6 +1,6 @@
 """Field recovery from a contact state: displacements, stresses, contact tractions, VTU.
 
-From a :class:`~lcpfric.ContactState` (total contact forces ``P``, ``S_T``, accumulated
+From a :class:`~lcpfric.problem.ContactState` (total contact forces ``P``, ``S_T``, accumulated
 rigid motion ``q``) at load factor ``λ``, each body's displacement is the restrained solve
 under the external load ``F₀ + λ ΔF`` and its contact forces ``J^k Λ``, plus ``α q``
 (:meth:`Condensed.displacement`, eq. (16)–(18), (22)). Stresses are element averages of
@@ -68,7 +68,7 @@ def element_stress(body, u: np.ndarray) -> dict:
 
 
 def recover(problem, state, load: float | None = None) -> Fields:
-    """The fields of every body at ``state`` (a :class:`~lcpfric.ContactState`).
+    """The fields of every body at ``state`` (a :class:`~lcpfric.problem.ContactState`).
 
     ``problem`` must come from :meth:`ContactModel.problem` (it carries the model and the
     load patterns in ``meta``); ``load`` defaults to ``state.load``.

@@ -56,9 +56,9 @@ from scipy.optimize import brentq
 
 from .. import fem
 from ..errors import InputError
-from ..loads import LoadHistory
+from ..layout import NodeStatus
 from ..problem import ContactProblem
-from ..sensitivity import NodeStatus
+from ..stepping import LoadHistory
 
 __all__ = ["LayerScene", "LayerResult", "layer", "run", "summarize", "reload_threshold",
            "LAMBDA1", "PAPER", "COMNINOU_BARBER"]
@@ -232,7 +232,7 @@ def _zone(x: np.ndarray, path, seg: int) -> tuple[float, float] | None:
 
 
 def summarize(scene: LayerScene, path) -> LayerResult:
-    """The paper's quantities of ``path`` (a :func:`~lcpfric.stepper.follow` of ``scene``)."""
+    """The paper's quantities of ``path`` (a :func:`~lcpfric.stepping.follow` of ``scene``)."""
     n = len(path.history.segments)
     return LayerResult(
         scene=scene, path=path, first_slip=_onset(path, 0), back_slip=_onset(path, 1),
@@ -253,7 +253,7 @@ def _one_blas_thread():
 def run(scene: LayerScene, backend="lemke", *, lambda1: float | None = None, tol=1e-10,
         **native) -> LayerResult:
     """Follow the scene's history (or the same history with amplitude ``lambda1``)."""
-    from ..stepper import follow
+    from ..stepping import follow
 
     hist, h0 = scene.history, scene.first_increment
     if lambda1 is not None:

@@ -20,7 +20,7 @@ import os
 import numpy as np
 
 from .._optional import require
-from ..path import EventKind
+from ..stepping import EventKind
 from .layer import COMNINOU_BARBER, PAPER, LayerResult
 
 __all__ = ["event_rows", "comparison_rows", "backend_rows", "markdown_table",

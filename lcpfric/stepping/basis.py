@@ -11,10 +11,12 @@ Column ``j`` of ``C`` is ``e_j`` (``z_j`` basic) or ``−M[:, j]`` (``w_j`` basi
 difference is ``±(e_j + M[:, j])`` and its image under ``C₀⁻¹`` is computed once per base and
 cached. A solve costs one LU solve plus O(n·|J|); a change of basis costs O(|J|³) plus one LU
 solve per column never seen before. When ``|J|`` exceeds ``max_rank`` or ``S`` is
-ill-conditioned (``rcond(S) < 1e-10``, where the update would lose accuracy) the basis is
+ill-conditioned (``rcond(S)`` below :attr:`Tolerances.refactor_rcond
+<lcpfric.stepping.Tolerances.refactor_rcond>`, 1e-10: the update would lose accuracy) the basis is
 refactorized from scratch (an LU of its block ``M[X, X]`` of basic ``w`` only: the other
-columns are unit vectors), and a basis whose own LU has a pivot below ``1e-13`` of the
-largest raises :class:`~lcpfric.sensitivity.SingularBasis` naming the dependent pair.
+columns are unit vectors), and a basis whose own LU has a pivot below
+:attr:`~lcpfric.stepping.Tolerances.singular` (1e-13) of the largest raises
+:class:`SingularBasis` naming the dependent pair.
 
 Units. Every factorization, pivot test and condition estimate is made on the equilibrated
 matrix ``M̃ = D_z⁻¹ M D_w`` of :mod:`lcpfric.scaling`: the basis matrix ``C`` of ``M`` and
@@ -32,13 +34,12 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.linalg.lapack import dgecon, dgetrf, dgetrs
 
-from .errors import InputError
+from ..errors import InputError
+from .tolerances import DEFAULT, Tolerances
 
 __all__ = ["BasisFactor", "SingularBasis"]
 
-_SINGULAR = 1e-13  # |U_ii| / max |U_jj| below which an LU pivot counts as zero
-_RCOND = 1e-10  # rcond of the capacitance matrix below which the basis is refactorized
-_RANK_DIVISOR = 8  # max_rank = n / this (see BasisFactor)
+_RANK_DIVISOR = 8  # max_rank = n / this (see BasisFactor): a cost balance, not a tolerance
 
 
 class SingularBasis(ArithmeticError):
@@ -59,7 +60,7 @@ class _Base:
     ``−M̃[X, X] x_X = v_X`` and ``x_Z = v_Z + M̃[Z, X] x_X`` (an LU of ``|X|³`` instead of
     ``n³``; ``det C̃₀ = ±det M̃[X, X]``)."""
 
-    def __init__(self, lcp, basis: np.ndarray):
+    def __init__(self, lcp, basis: np.ndarray, singular: float):
         self.lcp, self.M, self.basis = lcp, lcp.M, basis
         eq = lcp.units
         self.dz, self.dw = eq.dz, eq.dw
@@ -72,7 +73,7 @@ class _Base:
                 warnings.simplefilter("ignore", sla.LinAlgWarning)  # checked below
                 self.lu = sla.lu_factor(K, check_finite=False)
             d = np.abs(np.diag(self.lu[0]))
-            if not d.min() > _SINGULAR * max(d.max(), 1e-300):
+            if not d.min() > singular * max(d.max(), 1e-300):
                 _, _, vt = np.linalg.svd(K)
                 i = int(self.X[np.argmax(np.abs(vt[-1]))])
                 raise SingularBasis(i, lcp.layout.label(i, "w" if basis[i] else "z")
@@ -134,19 +135,21 @@ class BasisFactor:
 
     ``BasisFactor(lcp, basis)`` factorizes; :meth:`with_basis` gives the factor of another
     basis of the same ``M``, by update when it is near, and :meth:`solve` applies ``C⁻¹``.
-    The attributes ``M`` and ``basis`` let :func:`~lcpfric.sensitivity.basic_values`
+    The attributes ``M`` and ``basis`` let :func:`~lcpfric.stepping.sensitivity.basic_values`
     recognise which system it factorizes. :meth:`scaled_direction` and :meth:`toggled`
     work in the scaled units (``x̃ = x / unit``, :meth:`unit`), where values of different
     physical kinds can be compared.
     """
 
-    def __init__(self, lcp, basis, *, max_rank: int | None = None, _base: _Base | None = None):
+    def __init__(self, lcp, basis, *, max_rank: int | None = None,
+                 tolerances: Tolerances = DEFAULT, _base: _Base | None = None):
         basis = np.array(basis, dtype=bool)
         if basis.shape != (lcp.n,):
             raise InputError(f"basis: expected {lcp.n} booleans, got shape {basis.shape}")
         self.lcp, self.M, self.basis = lcp, lcp.M, basis
+        self.tolerances = tolerances
         self.max_rank = int(max_rank) if max_rank is not None else max(16, lcp.n // _RANK_DIVISOR)
-        self._base = _base if _base is not None else _Base(lcp, basis)
+        self._base = _base if _base is not None else _Base(lcp, basis, tolerances.singular)
         self.J = np.flatnonzero(basis != self._base.basis)
         self._Y = self._S = None
         if self.J.size:
@@ -157,7 +160,7 @@ class BasisFactor:
             if info != 0:
                 raise _Refactor
             rcond, info = dgecon(lu, np.abs(S).sum(axis=0).max(), norm="1")
-            if info != 0 or not rcond >= _RCOND:
+            if info != 0 or not rcond >= tolerances.refactor_rcond:
                 raise _Refactor
             self._S = lu, piv
 
@@ -179,12 +182,13 @@ class BasisFactor:
             return self
         if np.count_nonzero(basis != self._base.basis) <= self.max_rank:
             try:
-                return BasisFactor(self.lcp, basis, max_rank=self.max_rank, _base=self._base)
+                return BasisFactor(self.lcp, basis, max_rank=self.max_rank,
+                                   tolerances=self.tolerances, _base=self._base)
             except _Refactor:
                 if not refactor:
                     raise SingularBasis(-1, "a low-rank update (capacitance matrix "
                                         "ill-conditioned)") from None
-        return BasisFactor(self.lcp, basis, max_rank=self.max_rank)
+        return BasisFactor(self.lcp, basis, max_rank=self.max_rank, tolerances=self.tolerances)
 
     def unit(self, basis=None) -> np.ndarray:
         """``D_x``: the scale of each basic value of ``basis`` (default this one's): ``d_w``

@@ -7,9 +7,9 @@ eq. (57): "different sensitivity matrices D … each a directional derivative").
 ones are those whose basic values stay ≥ 0 for a small positive increment in the loading
 direction ``g``: the solutions of the *rate problem*. Here each node with a choice is given
 its admissible statuses (open, stick, slip+, slip−) and every combination is tried, all at
-once by low-rank updates of one factorization (:class:`~lcpfric.basis.BasisFactor`); several
-distinct solutions mean the quasi-static path branches, none that it cannot go on without a
-jump (FORMULATION.md §5).
+once by low-rank updates of one factorization
+(:class:`~lcpfric.stepping.basis.BasisFactor`); several distinct solutions mean the
+quasi-static path branches, none that it cannot go on without a jump (FORMULATION.md §5).
 """
 
 from __future__ import annotations
@@ -20,13 +20,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg.lapack import dgecon, dgetrf
 
+from ..layout import BITS as _BITS
 from .basis import BasisFactor, SingularBasis
-from .sensitivity import _NODE_BASIS, NodeStatus, _blocks, physical_rates, signed_mask
+from .sensitivity import layout_of
+from .tolerances import DEFAULT
 
 __all__ = ["RateSolution", "rate_solutions", "ActiveSet", "active_set", "zero_tolerance"]
-
-_ORDER = (NodeStatus.OPEN, NodeStatus.STICK, NodeStatus.SLIP_PLUS, NodeStatus.SLIP_MINUS)
-_BITS = np.array([_NODE_BASIS[s] for s in _ORDER])  # (P, T+, D_T− basic) per status
 
 
 @dataclass(frozen=True)
@@ -48,13 +47,15 @@ def zero_tolerance(lcp, tol: float, scales=None) -> tuple[np.ndarray, np.ndarray
 
 
 def _allowed(lcp, w, z, atol) -> np.ndarray:
-    """``(k, 4)`` booleans: which statuses of :data:`_ORDER` each node admits, given which
-    of its values are (near) zero (``atol = (aw, az)``, :func:`zero_tolerance`)."""
-    k, _ = _blocks(lcp)
+    """``(k, 4)`` booleans: which statuses of :data:`lcpfric.layout.ORDER` each node
+    admits, given which of its values are (near) zero (``atol = (aw, az)``,
+    :func:`zero_tolerance`)."""
+    lay = layout_of(lcp)
+    k = lay.k
     aw, az = atol
-    pw = (w[:3 * k] > aw[:3 * k]).reshape(3, k)
-    pz = (z[:3 * k] > az[:3 * k]).reshape(3, k)
-    wa, za = w[:k], z[:k]
+    pw = lay.by_pair(w > aw)
+    pz = lay.by_pair(z > az)
+    wa, za = w[lay.P], z[lay.D_n]
     both = pw[0] & pz[0]  # not complementary: keep the larger
     can_closed = np.where(both, wa >= za, ~pz[0])
     can_open = np.where(both, wa < za, ~pw[0])
@@ -67,25 +68,15 @@ def _allowed(lcp, w, z, atol) -> np.ndarray:
     out[:, 3] = can_closed & tp_ok & ~pz[2]
     stuck = can_closed & ~(out[:, 1] | out[:, 2] | out[:, 3])  # both slips' values > 0
     if stuck.any():  # (an inexact solution): the sign of D_T decides
-        dt = z[k:2 * k] - w[2 * k:3 * k]
+        dt = lay.slip(w, z)
         out[:, 2] |= stuck & (dt >= 0)
         out[:, 3] |= stuck & (dt < 0)
     return out
 
 
-def _basis_from(lcp, codes, q_sign):
-    """The basis of node statuses ``codes`` (indices into :data:`_ORDER`)."""
-    k, m = _blocks(lcp)
-    b = np.zeros(lcp.n, bool)
-    b[:3 * k] = _BITS[codes].T.ravel()
-    if m:
-        b[3 * k:3 * k + m] = q_sign >= 0
-        b[3 * k + m:] = q_sign < 0
-    return b
-
-
-def rate_solutions(lcp, w, z, g, *, tol: float = 1e-9, max_combinations: int = 256,
-                   factor=None, scales=None):
+def rate_solutions(lcp, w, z, g, *, tol: float = DEFAULT.zero,
+                   max_combinations: int = DEFAULT.max_combinations, factor=None, scales=None,
+                   tolerances=DEFAULT):
     """Every directional solution of the rate problem at ``(w, z)`` for the direction ``g``.
 
     Nodes whose values leave a choice (degenerate pairs, both members zero to ``tol``
@@ -96,17 +87,18 @@ def rate_solutions(lcp, w, z, g, *, tol: float = 1e-9, max_combinations: int = 2
     branches; none: it cannot continue quasi-statically, a jump), or None when the number of
     combinations exceeds ``max_combinations``.
 
-    ``factor``: a :class:`~lcpfric.basis.BasisFactor` of any basis of ``lcp.M`` near these
+    ``factor``: a :class:`~lcpfric.stepping.basis.BasisFactor` of any basis of ``lcp.M`` near these
     (e.g. the last step's); each combination is then a low-rank update of it. ``scales``:
-    what ``tol`` is relative to (:func:`zero_tolerance`).
+    what ``tol`` is relative to (:func:`zero_tolerance`). ``tolerances``: the conditioning
+    thresholds (:class:`~lcpfric.stepping.Tolerances`).
     """
-    k, m = _blocks(lcp)
+    lay = layout_of(lcp)
     w, z, g = (np.asarray(a, float) for a in (w, z, g))
     atol = aw, az = zero_tolerance(lcp, tol, scales)
     # a quick bound first: a closed node (P > 0, D_n = 0) with a degenerate tangential pair
     # admits stick and a slip at least, so more of them than log2(max_combinations) is too many
-    wk = (w[:3 * k] <= aw[:3 * k]).reshape(3, k)
-    zk = (z[:3 * k] <= az[:3 * k]).reshape(3, k)
+    wk = lay.by_pair(w <= aw)
+    zk = lay.by_pair(z <= az)
     two = ~wk[0] & zk[0] & ((wk[1] & zk[1]) | (wk[2] & zk[2]))
     if (1 << int(np.count_nonzero(two))) > max_combinations:
         return None
@@ -114,18 +106,18 @@ def rate_solutions(lcp, w, z, g, *, tol: float = 1e-9, max_combinations: int = 2
     counts = allowed.sum(axis=1)
     if np.prod(counts, dtype=float) > max_combinations:
         return None
-    q_sign = w[3 * k:3 * k + m] - w[3 * k + m:] if m else np.zeros(0)
+    q_sign = lay.forces(w, z).q
     first = np.argmax(allowed, axis=1)
     multi = np.flatnonzero(counts > 1)
     if not multi.size:  # nothing degenerate: the one basis the values give (dx left to the caller)
-        return [RateSolution(_basis_from(lcp, first, q_sign), None, None)]
-    base = _basis_from(lcp, first, q_sign)
+        return [RateSolution(lay.basis(first, q_sign), None, None)]
+    base = lay.basis(first, q_sign)
     try:
         F = (factor.with_basis(base) if isinstance(factor, BasisFactor) and factor.M is lcp.M
-             else BasisFactor(lcp, base))
+             else BasisFactor(lcp, base, tolerances=tolerances))
     except SingularBasis:
         F = None
-    J3 = (multi[:, None] + k * np.arange(3)).ravel()  # the pairs of the nodes with a choice
+    J3 = lay.pairs_of(multi)  # the pairs of the nodes with a choice
     combos = np.array(list(itertools.product(*(np.flatnonzero(allowed[i]) for i in multi))))
     bits3 = _BITS[combos].reshape(len(combos), J3.size)  # each combination's basis on J3
     vary = (bits3 != base[J3]).any(axis=0)
@@ -139,7 +131,7 @@ def rate_solutions(lcp, w, z, g, *, tol: float = 1e-9, max_combinations: int = 2
     # D: every combination's rates in the scaled units (÷ its basis's unit), where the
     # sign and distinctness tests compare values of different physical kinds
     if y is None:  # the base itself is singular: one LU per combination
-        D = [_fresh_rates(lcp, base, J, b, g) for b in bits]
+        D = [_fresh_rates(lcp, base, J, b, g, tolerances) for b in bits]
         ok = np.array([d is not None for d in D])
         D = np.column_stack([d if d is not None else np.zeros(lcp.n) for d in D])
     else:
@@ -147,35 +139,35 @@ def rate_solutions(lcp, w, z, g, *, tol: float = 1e-9, max_combinations: int = 2
     # the sign condition, for every combination at once: signed values that are zero now
     # must not decrease (rows outside J3 are signed as in the base; within J3, a node's
     # tangential pairs are signed where it is closed, i.e. where its P is basic)
-    fixed = signed_mask(lcp, base) & zero
+    fixed = lay.signed(base) & zero
     fixed[J3] = False
     signed_J = np.repeat(bits3[:, 0::3], 3, axis=1)
     signed_J[:, 0::3] = True
     neg = D < -tol * np.maximum(np.abs(D).max(axis=0), 1e-300)
     bad = neg[fixed].any(axis=0) | (neg[J3].T & signed_J & zero[J3]).any(axis=1)
     found: list[RateSolution] = []
-    rate_units = np.concatenate([eq.dw[:2 * k], eq.dz[:2 * k], eq.dw[3 * k:3 * k + m]])
+    rate_units = lay.rate_units(eq)
     for c in np.flatnonzero(ok & ~bad):
-        if A is not None and not _well_posed(A[c]):
+        if A is not None and not _well_posed(A[c], tolerances.combination_rcond):
             continue
         basis = base.copy()
         basis[J3] = bits3[c]
         dx = D[:, c] * np.where(basis, eq.dw, eq.dz)
-        rates = physical_rates(lcp, basis, dx)
+        rates = lay.rates(*lcp.point_from_basis(basis, dx))
         rs = rates / rate_units
         scale = max(np.abs(rs).max(), 1e-300)
-        if not any(np.abs(s.rates / rate_units - rs).max() <= 1e3 * tol * scale
+        if not any(np.abs(s.rates / rate_units - rs).max() <= tolerances.distinct * tol * scale
                    for s in found):
             found.append(RateSolution(basis, dx, rates))
     return found
 
 
-def _fresh_rates(lcp, base, J, bits, g):
+def _fresh_rates(lcp, base, J, bits, g, tolerances):
     """``C̃⁻¹ g̃`` of one combination, by its own LU (scaled units)."""
     basis = base.copy()
     basis[J] = bits
     try:
-        return BasisFactor(lcp, basis).scaled_direction(g)
+        return BasisFactor(lcp, basis, tolerances=tolerances).scaled_direction(g)
     except SingularBasis:
         return None
 
@@ -205,11 +197,12 @@ def _combo_rates(y, T, J, toggled):
     return y[:, None] - T @ t.T, ok, A
 
 
-def _well_posed(A) -> bool:
+def _well_posed(A, rcond: float) -> bool:
     """A combination's basis is not so ill-conditioned (its capacitance matrix ``A`` has
-    ``rcond < 1e-12``, in the 1-norm, LAPACK's estimate) that its rates mean nothing."""
+    reciprocal condition number below ``rcond``, in the 1-norm, LAPACK's estimate) that its
+    rates mean nothing."""
     lu, _, info = dgetrf(A)
-    return info == 0 and dgecon(lu, np.abs(A).sum(axis=0).max(), norm="1")[0] >= 1e-12
+    return info == 0 and dgecon(lu, np.abs(A).sum(axis=0).max(), norm="1")[0] >= rcond
 
 
 @dataclass(frozen=True)
@@ -222,7 +215,7 @@ class ActiveSet:
     branches: int  # rate-problem solutions found among the degenerate choices (−1: skipped)
 
 
-def active_set(lcp, w, z, g=None, *, tol: float = 1e-9, scales=None) -> ActiveSet:
+def active_set(lcp, w, z, g=None, *, tol: float = DEFAULT.zero, scales=None) -> ActiveSet:
     """The basis of a solution known only by its values (QP backends).
 
     Clear pairs are decided by the larger member; the statuses of nodes with degenerate
@@ -231,7 +224,7 @@ def active_set(lcp, w, z, g=None, *, tol: float = 1e-9, scales=None) -> ActiveSe
     without ``g``, or
     when the rate problem has no unique answer, the first admissible status is taken.
     """
-    k, m = _blocks(lcp)
+    lay = layout_of(lcp)
     w, z = np.asarray(w, float), np.asarray(z, float)
     atol = aw, az = zero_tolerance(lcp, tol, scales)
     deg = (w <= aw) & (z <= az)
@@ -243,5 +236,4 @@ def active_set(lcp, w, z, g=None, *, tol: float = 1e-9, scales=None) -> ActiveSe
             if sols:
                 return ActiveSet(sols[0].basis, deg, tol, branches)
     first = np.argmax(_allowed(lcp, w, z, atol), axis=1)
-    q_sign = w[3 * k:3 * k + m] - w[3 * k + m:] if m else np.zeros(0)
-    return ActiveSet(_basis_from(lcp, first, q_sign), deg, tol, branches)
+    return ActiveSet(lay.basis(first, lay.forces(w, z).q), deg, tol, branches)

@@ -14,10 +14,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._optional import require
-from .sensitivity import NodeStatus
+from .._optional import require
+from ..layout import NodeStatus
 
-__all__ = ["EventKind", "Change", "Event", "Step", "Failure", "Path"]
+__all__ = ["EventKind", "BasisSource", "Change", "Event", "Step", "Failure", "Path"]
 
 
 class EventKind(enum.Enum):
@@ -38,6 +38,15 @@ class EventKind(enum.Enum):
     @property
     def breakdown(self) -> bool:
         return self in (EventKind.JUMP, EventKind.BRANCHING, EventKind.SINGULAR_BASIS)
+
+
+class BasisSource(enum.StrEnum):
+    """How a step's basis was found (sensitivity strategy)."""
+
+    PIVOT = "pivot"  # the last event's pair exchanged, checked on the factorization
+    RATE_PROBLEM = "rate problem"  # the rate problem's unique solution
+    TRIAL_SOLVE = "trial solve"  # the backend's solve at a trial increment
+    NONE = ""  # not a sensitivity step (preload, fixed increments, a jump's solve)
 
 
 @dataclass(frozen=True)
@@ -101,10 +110,7 @@ class Step:
     solve_time: float = 0.0
     solves: int = 0
     breakdown: Event | None = None
-    # how the basis was found (sensitivity strategy): "pivot" (the last event's pair
-    # exchanged, checked on the factorization), "rate problem" (its unique solution),
-    # "trial solve" (the backend's solve at a trial increment); "" otherwise
-    basis_source: str = ""
+    basis_source: BasisSource = BasisSource.NONE  # how the basis was found
     # solutions of the rate problem at the step's start (1: the path goes on one way, as
     # checked; 0 or > 1: a breakdown); −1 where it was not enumerated (too many degenerate
     # nodes, see rate_solutions) and 0 for steps it does not apply to
@@ -176,7 +182,7 @@ class Path:
                     node=i, status=st.value, change=how.get(i, ""),
                     predicted=any(c.node == i and c.predicted for c in s.event.changes),
                     P=s.P[i], S_T=s.S_T[i], D_n=s.D_n[i], slip=s.slip[i],
-                    basis_source=s.basis_source, rate_solutions=s.rate_solutions,
+                    basis_source=s.basis_source.value, rate_solutions=s.rate_solutions,
                     iterations=s.iterations, solve_time=s.solve_time,
                     backend=self.backend, strategy=self.strategy,
                 ))

@@ -1,0 +1,213 @@
+"""Follow a load history: :func:`follow` and the table of strategies (the algorithm is
+described in :mod:`lcpfric.stepping`)."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._threads import blas_limit
+from ..errors import InputError, SolveFailed
+from ..problem import ContactProblem
+from .loads import LoadHistory
+from .path import Change, Event, EventKind, Path
+from .run import (
+    Failed,
+    OnBreakdown,
+    OnFailure,
+    Run,
+    Settings,
+    Strategy,
+    as_option,
+    data_level,
+    deadline,
+)
+from .segment import fixed_segment, sensitivity_segment
+from .sensitivity import node_status
+from .tolerances import DEFAULT, Tolerances
+
+__all__ = ["follow", "STRATEGIES", "StrategyRow"]
+
+@dataclass(frozen=True)
+class StrategyRow:
+    """How a strategy follows one segment ``(a, b)``: ``segment(run, state, index, a, b,
+    arg)`` with ``arg = argument(a, b, first_increment, increments)``."""
+
+    segment: Callable
+    argument: Callable[[float, float, float | None, int | None], float | int]
+
+
+#: One row per strategy (a new strategy: a segment function and a row here).
+STRATEGIES: dict[Strategy, StrategyRow] = {
+    # the first trial increment: 1 % of the segment by default, as the paper's 0.01 λ₁
+    Strategy.SENSITIVITY: StrategyRow(
+        sensitivity_segment, lambda a, b, first, n: first if first is not None
+        else 0.01 * abs(b - a)),
+    # equal increments: 10 per segment by default
+    Strategy.FIXED: StrategyRow(fixed_segment, lambda a, b, first, n: n or 10),
+}
+
+
+def _with_changes(steps):
+    """Fill each step's event with the status changes into the next step."""
+    out = list(steps)
+    for j in range(len(out) - 1):
+        s, nxt = out[j], out[j + 1]
+        ev = s.event
+        named = set(ev.nodes) if ev.kind is EventKind.STATUS_CHANGE else set()
+        ch = tuple(Change(i, x, y, i in named and (not ev.expected or y in ev.expected))
+                   for i, (x, y) in enumerate(zip(s.status, nxt.status, strict=True)) if x != y)
+        if ev.kind is EventKind.INCREMENT and ch:
+            ev = dataclasses.replace(ev, kind=EventKind.STATUS_CHANGE)
+        out[j] = dataclasses.replace(s, event=dataclasses.replace(
+            ev, changes=ch, nodes=ev.nodes or tuple(c.node for c in ch)))
+    return tuple(out)
+
+
+def _predicts(backend) -> bool:
+    """Whether a backend's solutions carry the complementary basis a warm-started solve
+    pivots from (then the stepper predicts each step's basis by that pivot)."""
+    return backend == "lemke"
+
+
+def _positive_int(name, value):
+    if value is not None and not (isinstance(value, int | np.integer) and value >= 1):
+        raise InputError(f"{name}: must be an integer ≥ 1, got {value!r}")
+
+
+def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
+           first_increment: float | None = None, tol: float = 1e-10,
+           on_failure: str = "raise", increments: int | None = None,
+           on_breakdown: str = "continue", min_increment: float = 1e-9,
+           blas_threads: int | None = 1, max_steps: int | None = None,
+           predict: bool | None = None, time_limit: float | None = None,
+           tolerances: Tolerances = DEFAULT, **native) -> Path:
+    """Follow ``history`` on ``problem`` and return the :class:`~lcpfric.Path`.
+
+    Returns a :class:`~lcpfric.stepping.Path` (see :mod:`lcpfric.stepping.path`); for
+    example::
+
+        >>> from lcpfric import springs
+        >>> path = follow(springs.two_nodes(), [0, 1, -1])
+        >>> [(round(s.load, 4), s.event.kind.value) for s in path.steps]
+        ... # doctest: +NORMALIZE_WHITESPACE
+        [(0.0, 'preload'), (0.3, 'status change'), (0.4125, 'status change'),
+         (1.0, 'segment end'), (0.4, 'status change'), (0.175, 'status change'),
+         (-1.0, 'segment end')]
+        >>> [c.how for c in path.steps[1].event.changes]
+        ['stick → slip+']
+
+    Parameters
+    ----------
+    problem : ContactProblem
+    history : LoadHistory or sequence of λ values
+    backend : str or callable
+        Any name of :func:`~lcpfric.available_backends` (or a backend function).
+    strategy : {"sensitivity", "fixed"}
+    first_increment : float, optional
+        The first trial Δλ of each segment (> 0; default 1 % of the segment, as the paper's
+        ``0.01 λ₁``).
+    tol : float
+        Certificate tolerance of every solve.
+    on_failure : {"raise", "record"}
+        A failed solve raises :class:`~lcpfric.SolveFailed` (naming the step and λ, with the
+        partial path in ``.path``) or ends the path with ``Path.failure`` set.
+    increments : int, optional
+        Increments per segment for ``strategy="fixed"`` (default 10).
+    on_breakdown : {"continue", "stop"}
+        After a jump, branching or singular basis (always recorded as an event): continue
+        along the backend's solution, or stop with ``Path.stopped`` set.
+    min_increment : float
+        Relative to the segment length: the smallest trial increment before a jump is
+        reported (used when the rate problem is too large to enumerate).
+    time_limit : float, optional
+        Seconds for the whole path (default: none); past it the path ends as a failure
+        with ``Status.TIME_LIMIT`` (raised or recorded, as ``on_failure`` says). Each solve
+        also has its own limit (:func:`~lcpfric.backends.default_time_limit`, or less when
+        the path's time is nearly up).
+    max_steps : int, optional
+        A path longer than this is recorded as a failure (a backend whose solutions never
+        yield a usable basis would otherwise crawl on in minimal increments). Default:
+        ``max(10 000, 20 k × segments)``, room for every node to change status a few times
+        per segment (the k = 400 chain's full cycle takes 1133 steps).
+    predict : bool, optional
+        Take each step's basis from the last event's pivot (see the module docstring)
+        before asking the backend. Default: for ``"lemke"``, whose warm-started solve makes
+        that very pivot; off for the other backends, so that each finds its own basis.
+    tolerances : Tolerances
+        Every threshold of the stepper (:class:`~lcpfric.stepping.Tolerances`).
+    blas_threads : int or None
+        BLAS threads while following (through threadpoolctl, when installed). The many
+        small factorizations of a path run fastest on one thread; multithreaded LU of a
+        few hundred unknowns can be 10–100× slower on a busy machine. None: leave as is.
+    **native
+        Passed to the backend.
+    """
+    if not isinstance(problem, ContactProblem):
+        raise InputError(f"problem: follow needs a ContactProblem (its load pattern is what λ "
+                         f"scales), got {type(problem).__name__}")
+    if not isinstance(history, LoadHistory):
+        history = LoadHistory(history)
+    if not np.any(problem.load_direction()):
+        raise InputError("problem: no load pattern (dF_n, dF_t and dHF are all zero), so the "
+                         "load history has nothing to scale; give the problem a load pattern")
+    if time_limit is not None and not (isinstance(time_limit, int | float)
+                                       and time_limit > 0):
+        raise InputError(f"time_limit: must be seconds > 0, got {time_limit!r}")
+    strategy = as_option(Strategy, "strategy", strategy)
+    on_failure = as_option(OnFailure, "on_failure", on_failure)
+    on_breakdown = as_option(OnBreakdown, "on_breakdown", on_breakdown)
+    if first_increment is not None and not (np.isfinite(first_increment)
+                                            and first_increment > 0):
+        raise InputError(f"first_increment: must be a finite Δλ > 0, got {first_increment!r}")
+    _positive_int("increments", increments)
+    _positive_int("max_steps", max_steps)
+    if not (min_increment > 0):
+        raise InputError(f"min_increment: must be > 0, got {min_increment!r}")
+    if not isinstance(tolerances, Tolerances):
+        raise InputError(f"tolerances: expected a Tolerances, got {type(tolerances).__name__}")
+    name = backend if isinstance(backend, str) else getattr(backend, "__name__", "custom")
+    settings = Settings(
+        problem=problem, history=history, backend=backend, tol=tol, native=native,
+        predict=_predicts(backend) if predict is None else bool(predict),
+        on_breakdown=on_breakdown, min_increment=min_increment,
+        max_steps=int(max_steps) if max_steps is not None else max(
+            10_000, 20 * problem.k * len(history.segments)),
+        deadline=deadline(time_limit), level=data_level(problem, history),
+        tolerances=tolerances)
+    run = Run(settings)
+    failure = stopped = None
+    with blas_limit(blas_threads):
+        try:
+            stopped = _follow(run, strategy, first_increment, increments)
+        except Failed as exc:
+            failure = exc.failure
+    path = Path(problem, history, name, strategy.value, _with_changes(run.steps), failure,
+                stopped)
+    if failure is not None and on_failure is OnFailure.RAISE:
+        raise SolveFailed(f"step {failure.step}: the solve at λ = {failure.load:.12g} failed "
+                          f"({failure.message})", failure.solution, path)
+    return path
+
+
+def _follow(run: Run, strategy: Strategy, first_increment, increments):
+    """The preload, then every segment; returns the breakdown it stopped at, if any."""
+    s = run.settings
+    problem, history = s.problem, s.history
+    lam0 = history.start
+    lcp = run.lcp(None, lam0)
+    sol = run.solve(lcp, lam0)
+    state = problem.advance(None, sol, lam0)
+    run.record(-1, lam0, lam0, Event(EventKind.PRELOAD),
+               sol.basis if sol.basis is not None else np.zeros(lcp.n, bool),
+               node_status(lcp, sol.w, sol.z, cert_tol=s.tol, tol=s.tolerances.status), state)
+    row = STRATEGIES[strategy]
+    for seg, (a, b) in enumerate(history.segments):
+        arg = row.argument(a, b, first_increment, increments)
+        state, stopped = row.segment(run, state, seg, a, b, arg)
+        if stopped is not None:
+            return stopped
+    return None
