@@ -51,12 +51,12 @@ _TRIPLET, _CSC = 1, 2  # NumericsSparseOrigin: NSM_UNKNOWN, NSM_TRIPLET, NSM_CSC
 
 
 def data_dir() -> Path:
-    """The folder of Siconos test problems: ``$LCPFRIC_SICONOS_DATA``, else
-    ``shared/data/siconos`` beside the repository holding this package (it may not exist)."""
+    """The folder of Siconos test problems: ``$LCPFRIC_SICONOS_DATA``, else the copy in the
+    repository holding this package, ``tests/data/siconos`` (absent from an installed wheel)."""
     env = os.environ.get(ENV_VAR)
     if env:
         return Path(env).expanduser().resolve()
-    return (Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "siconos").resolve()
+    return Path(__file__).resolve().parents[1] / "tests" / "data" / "siconos"
 
 
 @dataclass(frozen=True, eq=False)

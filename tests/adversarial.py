@@ -827,15 +827,15 @@ def gen_rays(count=40):
 
 
 def siconos_dir() -> Path:
-    """``$LCPFRIC_SICONOS_DATA``, else ``shared/data/siconos`` beside the repository holding
-    this file (the library's own default, computed from here so that the suite can judge
-    another copy of the library on the same data)."""
+    """``$LCPFRIC_SICONOS_DATA``, else ``tests/data/siconos`` beside this file (the library's
+    own default, computed from here so that the suite can judge another copy of the library
+    on the same data)."""
     import os
 
     env = os.environ.get("LCPFRIC_SICONOS_DATA")
     if env:
         return Path(env).expanduser().resolve()
-    return (Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "siconos").resolve()
+    return Path(__file__).resolve().parent / "data" / "siconos"
 
 
 SICONOS_FAST_N = 300

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import re
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -320,4 +321,5 @@ def test_data_dir_follows_the_environment(monkeypatch, tmp_path):
     assert data_dir() == tmp_path.resolve()
     monkeypatch.delenv(ENV_VAR)
     d = data_dir()
-    assert d.is_absolute() and d.parts[-3:] == ("shared", "data", "siconos")
+    assert d.is_absolute() and d.parts[-3:] == ("tests", "data", "siconos")
+    assert d == (Path(__file__).resolve().parent / "data" / "siconos")  # the suite's own copy
