@@ -199,7 +199,7 @@ def main(argv=None) -> int:
         "",
         "Each answer is judged by the independent checker of `tests/adversarial.py` on the "
         f"unit-scale problem: Lemke at {A.LEMKE_TOL:g} relative per row and variable, QP "
-        f"backends at {A.QP_FACTOR:g} × their solve tolerance (tests/conftest.py). "
+        f"backends at {A.QP_FACTOR:g} × their solve tolerance (tests/tolerances.py). "
         "*Missed* is an honest not-found; *of which no solution exists* are misses on "
         "problems proven to have none; *guaranteed misses* are not-found where theory "
         "(P-matrix, or copositive-plus and feasible) says Lemke must succeed.",

@@ -50,10 +50,10 @@ SEED = 20240611  # one root seed; every case derives its generator from it and i
 # above 1e-9) and for ill-conditioned bases, and is still 1e8 times below an O(1) violation,
 # which is what a wrong basis or a false "found" on scaled data produces.
 LEMKE_TOL = 1e-8
-# QP backends: certified at tol_of(backend).solve (1e-9 … 1e-7, tests/conftest.py), an
+# QP backends: certified at tol_of(backend).solve (1e-9 … 1e-7, tests/tolerances.py), an
 # absolute natural residual on a problem whose ‖r‖₂ is O(1) … O(√n); rows whose own terms
 # are small (T− rows of nodes near the cone's tip, open gaps of a few 1e-2) see that as up to
-# ~1e3 times more relative to themselves: the same factor 1000 that conftest's force
+# ~1e3 times more relative to themselves: the same factor 1000 that the table's force
 # tolerance takes over the solve tolerance. An unpolished interior-point answer then still
 # passes; a wrong scaled answer (relative errors O(1)) does not.
 QP_FACTOR = 1e3
@@ -68,8 +68,8 @@ TINY = np.finfo(float).tiny
 
 def qp_tol(backend: str) -> float:
     """The checker's tolerance for a QP backend (see ``QP_FACTOR``) and the solve tolerance
-    of tests/conftest.py's single tolerance table."""
-    from conftest import tol_of
+    of the suite's single tolerance table (tests/tolerances.py)."""
+    from tolerances import tol_of
 
     return QP_FACTOR * tol_of(backend).solve
 
@@ -77,7 +77,7 @@ def qp_tol(backend: str) -> float:
 def solve_tol(backend: str) -> float:
     if backend == "lemke":
         return 1e-10
-    from conftest import tol_of
+    from tolerances import tol_of
 
     return tol_of(backend).solve
 

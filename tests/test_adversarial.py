@@ -12,7 +12,6 @@ from __future__ import annotations
 import adversarial as A
 import numpy as np
 import pytest
-from conftest import QP_BACKENDS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -133,13 +132,11 @@ QP_CLASSES = ("unit", "units")
 
 
 @pytest.mark.parametrize("vclass", QP_CLASSES)
-@pytest.mark.parametrize("backend", QP_BACKENDS)
-def test_qp_backend(backend, vclass):
+def test_qp_backend(qp_backend, vclass):
     """ContactProblems (k ≤ 8, m ∈ {0, 1, 2}) at unit scale and in other force and length
-    units, at accuracy="high" and conftest's solve tolerance, with a 10 s time limit: zero
+    units, at accuracy="high" and the table's solve tolerance, with a 10 s time limit: zero
     found-but-wrong answers and zero exceptions (a not-found answer is honest)."""
-    if backend not in lcpfric.available_backends():
-        pytest.skip(f"backend {backend!r} is not installed here")
+    backend = qp_backend
     cases = [c for c in A.qp_cases() if A.variant_class(c) == vclass]
     assert cases
     vs = A.run_all(cases, backend, time_limit=10)
@@ -226,7 +223,7 @@ def test_decoupled_friction_is_scale_invariant(k, m, seed, mu, data):
     QP in P, then the tangential one in S_T with the bound μP), so Lemke on a scaled copy
     must give the same found and, mapped back, the same P, S_T, D_n, D_T, q. Tolerance:
     the checker's 1e-8 times 1e3, the amplification measured from residuals to forces on
-    these problems (tests/conftest.py: force = 1000 × solve)."""
+    these problems (tests/tolerances.py: force = 1000 × solve)."""
     mus = np.full(k, mu) * np.random.default_rng(seed).uniform(0.5, 1.0, k)
     p = lcpfric.testing.random_friction_problem(k, mus, m=m, seed=seed)
     p = lcpfric.ContactProblem(B_nn=p.B_nn, B_nt=0 * p.B_nt, B_tn=0 * p.B_tn, B_tt=p.B_tt,

@@ -9,7 +9,6 @@ import textwrap
 
 import numpy as np
 import pytest
-from conftest import options_of, tol_of
 
 import lcpfric
 from lcpfric import LCP, InputError, Status
@@ -19,11 +18,6 @@ pytestmark = [  # solvers' own warnings through qpsolvers (HiGHS: no warm start;
     pytest.mark.filterwarnings("ignore::UserWarning"),
     pytest.mark.filterwarnings("ignore::PendingDeprecationWarning"),
 ]
-
-# the dedicated backends must solve the well-conditioned random problems (not just fail
-# clearly): measured to converge there; a failure of theirs is a regression
-MUST_SOLVE = {"lemke", "osqp", "clarabel", "proxqp", "cvxpy"}
-
 
 def forces(prob, sol) -> np.ndarray:
     f = prob.forces(sol)
@@ -56,10 +50,10 @@ def coulomb_violation(prob, lcp, sol) -> float:
     return float(max(bad)) / scale
 
 
-def check(backend, prob, lcp, sol, ref, what=""):
+def check(t, backend, prob, lcp, sol, ref, what=""):
     """Found ⇒ certified, Coulomb holds independently, forces match the reference.
-    Not found ⇒ a clear failure status and a message or native status."""
-    t = tol_of(backend)
+    Not found ⇒ a clear failure status and a message or native status. ``t``: the
+    backend's entry of the tolerance table (the ``tolerance`` fixture)."""
     print(f"\n{backend} {what}: {sol.status} natural={sol.residuals.natural:.2e} "
           f"it={sol.iterations} {sol.message[:70]}")
     if sol.found:
@@ -74,59 +68,59 @@ def check(backend, prob, lcp, sol, ref, what=""):
 
 # --------------------------------------------------------------------------- μ = 0, direct
 @pytest.mark.parametrize("m", [0, 1])
-def test_mu0_direct_matches_enumeration(backend, m):
+def test_mu0_direct_matches_enumeration(backend, m, tolerance):
     prob = random_friction_problem(4 if m == 0 else 3, 0.0, m=m, seed=3)
     lcp = prob.lcp()
     (w_ref, z_ref), = enumerate_lcp(lcp)  # μ = 0, B ≻ 0: the solution is unique
     ref = lcpfric.solution.Solution(w=w_ref, z=z_ref, found=True, status=Status.SOLVED,
                                     residuals=lcp.residuals(w_ref, z_ref))
-    opts = options_of(backend, formulation="direct") if backend != "lemke" else {}
-    sol = lcpfric.solve(lcp, backend, tol=tol_of(backend).solve, **opts)
-    found = check(backend, prob, lcp, sol, ref, f"μ=0 m={m} direct")
-    if backend in MUST_SOLVE:
+    opts = tolerance.options(formulation="direct")  # none for Lemke
+    sol = lcpfric.solve(lcp, backend, tol=tolerance.solve, **opts)
+    found = check(tolerance, backend, prob, lcp, sol, ref, f"μ=0 m={m} direct")
+    if tolerance.must_solve:
         assert found
 
 
-def test_mu0_direct_matches_lemke_k20(qp_backend):
+def test_mu0_direct_matches_lemke_k20(qp_backend, tolerance):
     prob = random_friction_problem(20, 0.0, m=1, seed=4)
     lcp = prob.lcp()
     ref = lcpfric.solve(lcp, "lemke")
-    sol = lcpfric.solve(lcp, qp_backend, tol=tol_of(qp_backend).solve,
-                        **options_of(qp_backend, formulation="direct"))
-    found = check(qp_backend, prob, lcp, sol, ref, "μ=0 k=20 direct")
-    if qp_backend in MUST_SOLVE:
+    sol = lcpfric.solve(lcp, qp_backend, tol=tolerance.solve,
+                        **tolerance.options(formulation="direct"))
+    found = check(tolerance, qp_backend, prob, lcp, sol, ref, "μ=0 k=20 direct")
+    if tolerance.must_solve:
         assert found
 
 
 # --------------------------------------------------------------------------- μ > 0
 @pytest.mark.parametrize("m", [0, 1, 2])
 @pytest.mark.parametrize("mu", [0.1, 0.3, 0.5, 1.0])
-def test_random_friction(backend, mu, m):
+def test_random_friction(backend, mu, m, tolerance):
     prob = random_friction_problem(10, mu, m=m, seed=int(10 * mu) + m)
     lcp = prob.lcp()
     ref = lcpfric.solve(lcp, "lemke")
     assert ref.found
-    sol = lcpfric.solve(lcp, backend, tol=tol_of(backend).solve, **options_of(backend))
-    found = check(backend, prob, lcp, sol, ref, f"μ={mu} m={m}")
-    if backend in MUST_SOLVE:
+    sol = lcpfric.solve(lcp, backend, tol=tolerance.solve, **tolerance.options())
+    found = check(tolerance, backend, prob, lcp, sol, ref, f"μ={mu} m={m}")
+    if tolerance.must_solve:
         assert found
 
 
 @pytest.mark.parametrize("formulation", ["tresca", "saxce"])
-def test_both_fixed_points(qp_backend, formulation):
+def test_both_fixed_points(qp_backend, formulation, tolerance):
     prob = random_friction_problem(12, 0.4, m=1, seed=7)
     lcp = prob.lcp()
     ref = lcpfric.solve(lcp, "lemke")
-    sol = lcpfric.solve(lcp, qp_backend, tol=tol_of(qp_backend).solve,
-                        **options_of(qp_backend, formulation=formulation))
-    found = check(qp_backend, prob, lcp, sol, ref, formulation)
+    sol = lcpfric.solve(lcp, qp_backend, tol=tolerance.solve,
+                        **tolerance.options(formulation=formulation))
+    found = check(tolerance, qp_backend, prob, lcp, sol, ref, formulation)
     assert sol.extras["formulation"] == formulation
     assert set(sol.iterations) == {"outer", "inner"} and set(sol.solve_time) >= {"setup", "solve"}
-    if qp_backend in MUST_SOLVE:
+    if tolerance.must_solve:
         assert found
 
 
-def test_increment_from_a_state_uses_the_lcps_r(qp_backend):
+def test_increment_from_a_state_uses_the_lcps_r(qp_backend, tolerance):
     """The second increment's r depends on the state (ContactProblem.rhs): the QPs must
     be built from lcp.r, not from the problem's unloaded rhs."""
     prob = random_friction_problem(10, 0.3, m=0, seed=11)
@@ -138,27 +132,27 @@ def test_increment_from_a_state_uses_the_lcps_r(qp_backend):
     lcp = prob2.lcp(state, 1.0)
     assert not np.allclose(lcp.r, prob2.rhs())  # the state matters here
     ref = lcpfric.solve(lcp, "lemke")
-    sol = lcpfric.solve(lcp, qp_backend, tol=tol_of(qp_backend).solve,
-                        **options_of(qp_backend))
-    found = check(qp_backend, prob2, lcp, sol, ref, "increment from a state")
-    if qp_backend in MUST_SOLVE:
+    sol = lcpfric.solve(lcp, qp_backend, tol=tolerance.solve,
+                        **tolerance.options())
+    found = check(tolerance, qp_backend, prob2, lcp, sol, ref, "increment from a state")
+    if tolerance.must_solve:
         assert found
 
 
 # --------------------------------------------------------------------------- direct at μ > 0
 @pytest.mark.parametrize("m", [0, 1])
-def test_direct_at_mu_positive_never_passes_a_wrong_answer(qp_backend, m):
+def test_direct_at_mu_positive_never_passes_a_wrong_answer(qp_backend, m, tolerance):
     """What each convex solver does on the indefinite QP (45)–(47) is recorded; a "found"
     must still be a true LCP solution (it happens on tiny instances), never a KKT point."""
     prob = random_friction_problem(10, 0.5, m=m, seed=5)
     lcp = prob.lcp()
     ref = lcpfric.solve(lcp, "lemke")
-    sol = lcpfric.solve(lcp, qp_backend, tol=tol_of(qp_backend).solve, max_iter=5000,
-                        **options_of(qp_backend, formulation="direct", polish=False))
+    sol = lcpfric.solve(lcp, qp_backend, tol=tolerance.solve, max_iter=5000,
+                        **tolerance.options(formulation="direct", polish=False))
     print(f"\ndirect μ=0.5 m={m} {qp_backend}: {sol.status} "
           f"(native {sol.extras.get('native_status')}) natural={sol.residuals.natural:.2e} "
           f"wᵀz={float(sol.w @ sol.z):.2e}")
-    check(qp_backend, prob, lcp, sol, ref, "direct μ=0.5")
+    check(tolerance, qp_backend, prob, lcp, sol, ref, "direct μ=0.5")
     if qp_backend == "cvxpy":  # the DCP check refuses the model: a feature
         assert sol.status is Status.NONCONVEX and sol.extras["native_status"] == "DCPError"
 
@@ -179,29 +173,29 @@ SICONOS, SICONOS_DIR = _siconos()
 
 @pytest.mark.skipif(not SICONOS, reason=f"Siconos fc2d data not found in {SICONOS_DIR}")
 @pytest.mark.parametrize("name", SICONOS)
-def test_siconos_fc2d(backend, name):
+def test_siconos_fc2d(backend, name, tolerance):
     from lcpfric.io import read_siconos
 
     prob = read_siconos(SICONOS_DIR / f"{name}.dat")
     lcp = prob.lcp()
     ref = lcpfric.solve(lcp, "lemke")
     assert ref.found
-    sol = lcpfric.solve(lcp, backend, tol=tol_of(backend).solve,
-                        **options_of(backend, outer_max_iter=100))
+    sol = lcpfric.solve(lcp, backend, tol=tolerance.solve,
+                        **tolerance.options(outer_max_iter=100))
     if sol.found and np.linalg.eigvalsh(prob.B)[0] < 1e-8 * np.linalg.norm(prob.B, 2):
         # singular W (the slider-crank): the forces are not unique; Coulomb must still hold
-        assert coulomb_violation(prob, lcp, sol) <= 10 * tol_of(backend).solve
+        assert coulomb_violation(prob, lcp, sol) <= 10 * tolerance.solve
     else:
-        check(backend, prob, lcp, sol, ref, name)
+        check(tolerance, backend, prob, lcp, sol, ref, name)
 
 
 # --------------------------------------------------------------------------- mapping, warm start
-def test_mapping_satisfies_the_lcp_equation(qp_backend):
+def test_mapping_satisfies_the_lcp_equation(qp_backend, tolerance):
     prob = random_friction_problem(8, 0.3, m=2, seed=2)
     lcp = prob.lcp()
     for form in ("tresca", "saxce"):
-        sol = lcpfric.solve(lcp, qp_backend, tol=tol_of(qp_backend).solve,
-                            **options_of(qp_backend, formulation=form, polish=False))
+        sol = lcpfric.solve(lcp, qp_backend, tol=tolerance.solve,
+                            **tolerance.options(formulation=form, polish=False))
         assert sol.extras["polished"] is False
         Mw = lcp.M @ sol.w
         # z is built from the structured quantities (D, T−, V±), not as M w + r: they agree
@@ -209,24 +203,24 @@ def test_mapping_satisfies_the_lcp_equation(qp_backend):
         assert np.max(np.abs(sol.z - (Mw + lcp.r))) <= 1e-12 * max(1, np.max(np.abs(Mw)))
 
 
-def test_warm_start_across_load_steps_reuses_the_solver(qp_backend):
+def test_warm_start_across_load_steps_reuses_the_solver(qp_backend, tolerance):
     prob = random_friction_problem(15, 0.3, m=1, seed=9)
     prob = lcpfric.ContactProblem(**{f: getattr(prob, f) for f in (
         "B_nn", "B_nt", "B_tn", "B_tt", "mu", "beta", "F_n", "F_t", "A_n", "A_t", "HF")},
         dF_t=0.05 * np.ones(prob.k), dHF=[-0.5])
-    t = tol_of(qp_backend)
-    prev = lcpfric.solve(prob.lcp(None, 0.0), qp_backend, tol=t.solve, **options_of(qp_backend))
+    t = tolerance
+    prev = lcpfric.solve(prob.lcp(None, 0.0), qp_backend, tol=t.solve, **tolerance.options())
     for load in (0.1, 0.2):
         lcp = prob.lcp(None, load)
         sol = lcpfric.solve(lcp, qp_backend, tol=t.solve, warm_start=prev,
-                            **options_of(qp_backend))
+                            **tolerance.options())
         ref = lcpfric.solve(lcp, "lemke")
         assert sol.extras["reused_solver"] is True
-        if qp_backend in MUST_SOLVE:
+        if tolerance.must_solve:
             assert sol.found and force_error(prob, sol, ref) <= t.force
         prev = sol
     other = lcpfric.solve(random_friction_problem(15, 0.3, m=1, seed=10).lcp(), qp_backend,
-                          tol=t.solve, warm_start=prev, **options_of(qp_backend))
+                          tol=t.solve, warm_start=prev, **tolerance.options())
     assert other.extras["reused_solver"] is False  # another problem: a new solver
 
 

@@ -12,7 +12,6 @@ import time
 
 import numpy as np
 import pytest
-from conftest import options_of, tol_of
 
 import lcpfric
 from lcpfric import LCP, InputError, Status
@@ -26,8 +25,6 @@ pytestmark = [  # solvers' own warnings through qpsolvers (HiGHS: no warm start;
 
 FAILED = {Status.ITERATION_LIMIT, Status.NOT_CONVERGED, Status.TIME_LIMIT, Status.INFEASIBLE,
           Status.NUMERICAL_ERROR, Status.NONCONVEX}
-# the dedicated backends solve the small random problems (measured); see test_qp_backends
-MUST_SOLVE = {"osqp", "clarabel", "proxqp", "cvxpy"}
 
 
 def forces(prob, sol) -> np.ndarray:
@@ -47,10 +44,11 @@ def slow_problem():
     return random_friction_problem(60, 0.5, m=1, seed=3)
 
 
-def test_tiny_time_limit_stops_at_once_with_a_finite_best_point(qp_backend, slow_problem):
+def test_tiny_time_limit_stops_at_once_with_a_finite_best_point(qp_backend, slow_problem,
+                                                                 tolerance):
     prob = slow_problem
-    opts = options_of(qp_backend)
-    t = tol_of(qp_backend).solve
+    opts = tolerance.options()
+    t = tolerance.solve
     full = lcpfric.solve(prob, qp_backend, tol=t, time_limit=math.inf, **opts)
     assert full.iterations["outer"] >= 2  # the problem takes more than one QP
     t0 = time.perf_counter()
@@ -231,24 +229,13 @@ def length_unit(prob, l):
 
 
 CASES = [(4, 0.3, 0, 1), (5, 0.5, 1, 2), (6, 0.4, 2, 3), (5, 0.0, 1, 4)]
-# Agreement of the forces of a problem and its rescaled copy, relative to the problem's
-# force scale (max |F| of the Lemke solution). The scaled QPs are equal up to a few ulps
-# (B/c then /b' against B/b), so the iterates are the same up to round-off, except that a
-# round-off change can move a stopping test across its threshold: a solver may then stop
-# one check earlier or later, which moves its answer by about its own accuracy. Hence 10×
-# the inner accuracy each backend runs at (accuracy "high": OSQP and SCS floored at 1e-9,
-# Clarabel at 1e-10, ProxQP 1e-11, HiGHS' feasibility tolerance 1e-10). Measured worst:
-# qpsolvers:osqp 3.3e-10, qpsolvers:scs 2.9e-10, Clarabel 1.8e-11, the rest ≤ 6e-11; the
-# unscaled QPs were 2e-2 off at B × 1e8.
-INVARIANCE = {"osqp": 1e-8, "qpsolvers:osqp": 1e-8, "qpsolvers:scs": 1e-8,
-              "clarabel": 1e-9, "cvxpy": 1e-9, "qpsolvers:clarabel": 1e-9,
-              "qpsolvers:highs": 1e-9, "proxqp": 1e-10, "qpsolvers:proxqp": 1e-10}
-INVARIANCE_DEFAULT = 1e-6  # a qpsolvers solver with its own default tolerances (≥ 1e-8)
+# the accepted agreement of the forces of a problem and its rescaled copy: tolerance.units
+# (tests/tolerances.py says why, backend by backend)
 
 
 @pytest.mark.parametrize("polish", [False, True], ids=["iterates", "polished"])
 @pytest.mark.parametrize("case", CASES, ids=[f"k{c[0]}-mu{c[1]}-m{c[2]}" for c in CASES])
-def test_answers_do_not_depend_on_units(qp_backend, case, polish):
+def test_answers_do_not_depend_on_units(qp_backend, case, polish, tolerance):
     k, mu, m, seed = case
     prob = random_friction_problem(k, mu, m=m, seed=seed)
     ref = lcpfric.solve(prob, "lemke")
@@ -257,8 +244,8 @@ def test_answers_do_not_depend_on_units(qp_backend, case, polish):
     scale = float(np.max(np.abs(F_ref)))
     assert scale > 0
     form = "direct" if mu == 0 else "tresca"
-    opts = options_of(qp_backend, formulation=form, polish=polish)
-    t = tol_of(qp_backend)
+    opts = tolerance.options(formulation=form, polish=polish)
+    t = tolerance
     base = lcpfric.solve(prob, qp_backend, tol=t.solve, **opts)
     F0 = forces(prob, base)
     print(f"\n{qp_backend} base: found {base.found} {base.status}, forces off Lemke by "
@@ -266,10 +253,10 @@ def test_answers_do_not_depend_on_units(qp_backend, case, polish):
     near = np.max(np.abs(F0 - F_ref)) <= t.force * max(1.0, scale)
     if base.found:  # checked against Lemke by this test's own code, not by the flag alone
         assert near
-    if qp_backend in MUST_SOLVE:  # a real answer (the invariance of a failure is not enough)
+    if tolerance.must_solve:  # a real answer (the invariance of a failure is not enough)
         assert near  # unpolished, OSQP's direct iterate can miss tol 1e-9 (9e-9 measured)
         assert base.found or not polish
-    tol = INVARIANCE.get(qp_backend, INVARIANCE_DEFAULT)
+    tol = tolerance.units
     for kind, make, unit in (("force", force_unit, lambda c: c), ("length", length_unit,
                                                                    lambda c: 1.0)):
         for c in (1e-8, 1e8):
@@ -284,19 +271,19 @@ def test_answers_do_not_depend_on_units(qp_backend, case, polish):
 
 
 @pytest.mark.parametrize("a", [1e-8, 1e8])
-def test_plain_lcp_direct_does_not_depend_on_units(qp_backend, a):
+def test_plain_lcp_direct_does_not_depend_on_units(qp_backend, a, tolerance):
     """A plain LCP (no structure): ``M a``, ``r a`` keep ``w``; ``r a`` alone scales it."""
     rng = np.random.default_rng(5)
     G = rng.standard_normal((6, 6))
     M = G @ G.T + 0.5 * np.eye(6)
     r = rng.standard_normal(6)
-    opts = options_of(qp_backend, polish=False)
-    t = tol_of(qp_backend)
+    opts = tolerance.options(polish=False)
+    t = tolerance
     base = lcpfric.solve(LCP(M, r), qp_backend, tol=t.solve, **opts)
     w0 = base.w
     size = float(np.max(np.abs(w0)))
     assert size > 0 and np.all(np.isfinite(w0))
-    tol = INVARIANCE.get(qp_backend, INVARIANCE_DEFAULT)
+    tol = tolerance.units
     both = lcpfric.solve(LCP(M * a, r * a), qp_backend, tol=t.solve, **opts)
     rhs = lcpfric.solve(LCP(M, r * a), qp_backend, tol=t.solve, **opts)
     assert both.found == base.found == rhs.found
@@ -322,7 +309,7 @@ LISTED = {"osqp": "eps_abs", "clarabel": "tol_gap_abs", "proxqp": "max_iter_in",
           "qpsolvers:scs": "time_limit_secs"}  # a valid name the error message must list
 
 
-def test_unknown_native_option_is_an_input_error_naming_it(qp_backend):
+def test_unknown_native_option_is_an_input_error_naming_it(qp_backend, tolerance):
     prob = random_friction_problem(4, 0.3, seed=1)
     with pytest.raises(InputError) as info:
         lcpfric.solve(prob, qp_backend, foo_bar=1)
@@ -331,13 +318,13 @@ def test_unknown_native_option_is_an_input_error_naming_it(qp_backend):
     if qp_backend in LISTED:
         assert LISTED[qp_backend] in msg
     if qp_backend in VALID:  # a real setting still goes through, and the solve is right
-        sol = lcpfric.solve(prob, qp_backend, tol=tol_of(qp_backend).solve,
-                            **options_of(qp_backend), **VALID[qp_backend])
+        sol = lcpfric.solve(prob, qp_backend, tol=tolerance.solve,
+                            **tolerance.options(), **VALID[qp_backend])
         ref = lcpfric.solve(prob, "lemke")
         if sol.found:
             assert np.max(np.abs(forces(prob, sol) - forces(prob, ref))) <= \
-                tol_of(qp_backend).force * max(1.0, np.max(np.abs(forces(prob, ref))))
-        assert sol.found or qp_backend not in MUST_SOLVE
+                tolerance.force * max(1.0, np.max(np.abs(forces(prob, ref))))
+        assert sol.found or not tolerance.must_solve
 
 
 @pytest.mark.parametrize("solver, good, bad", [

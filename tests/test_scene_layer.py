@@ -8,7 +8,6 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import options_of, tol_of
 
 import lcpfric
 from lcpfric.cli import main
@@ -146,37 +145,21 @@ def test_tables(paper):
 
 
 # ------------------------------------------------------------------------------ backends
-# QP backends at high accuracy, certified at the tolerances of tests/conftest.py. Event loads
-# come from the ratio test on the identified basis, so a backend that identifies the right
-# bases reproduces Lemke's loads to the certificate scale (≤ 1e-7): 1e-6. SCS stops at a
-# coarser residual; 1e-2 still keeps the order of the closest events (0.03 apart here).
-DLAMBDA = {"qpsolvers:scs": 1e-2}
-# Measured failures (the backends', not the scene's), each a SolveFailed, not a wrong answer:
-# through qpsolvers (a new Clarabel solver per QP, no warm start) the Tresca fixed point does
-# not converge at a segment end. Native Clarabel (and cvxpy, which hands the same QPs to it)
-# stall at A (λ = 2.353) with the slip zone's end nodes 14-17 off the cone's edge: forces
-# 3.6e-4 from Lemke's, a certificate measure of 6.4e-7 > 1e-8, and the basis the iterates
-# point to is not the exact one, so the polish cannot land (the natural residual that used
-# to certify was 9e-9 there). OSQP, ProxQP and HiGHS pass, their points polished.
-FAILS = {
-    "qpsolvers:clarabel": "Tresca fixed point: no convergence at a segment end",
-    "clarabel": "Tresca fixed point stalls at A with forces 3.6e-4 off (measure 6.4e-7)",
-    "cvxpy": "the same QPs as clarabel: stalls at A (measure 6.4e-7)",
-}
-
-
-def test_qp_backends_reproduce_lemkes_events(paper, qp_backend, request):
-    if qp_backend in FAILS:
+# QP backends at high accuracy, certified at the tolerances of tests/tolerances.py; the
+# accepted distance of the event loads from Lemke's (tolerance.dlambda) and the measured
+# failures (tolerance.known_failures["layer"]) are in that table, with their reasons.
+def test_qp_backends_reproduce_lemkes_events(paper, qp_backend, request, tolerance):
+    if "layer" in tolerance.known_failures:
         request.applymarker(pytest.mark.xfail(strict=True, raises=lcpfric.SolveFailed,
-                                              reason=FAILS[qp_backend]))
+                                              reason=tolerance.known_failures["layer"]))
     sc, ref = paper
     # the slowest backend took 10 s (cvxpy, to fail) on a busy 2-core machine: 30 s is 3×
     with warnings.catch_warnings(), time_limit(30):
         warnings.simplefilter("ignore")  # solver banners and warm-start notices
-        res = run(sc, qp_backend, tol=tol_of(qp_backend).solve, **options_of(qp_backend))
+        res = run(sc, qp_backend, tol=tolerance.solve, **tolerance.options())
     row = backend_rows(ref, {qp_backend: res})[1]  # row 0 is Lemke's, the reference
     assert row["same_sequence"] == "yes"
-    assert row["max_dlambda"] < DLAMBDA.get(qp_backend, 1e-6)
+    assert row["max_dlambda"] < tolerance.dlambda
 
 
 # ---------------------------------------------------------------------------- command line
