@@ -71,19 +71,13 @@ def test_scaled_friction_lcp_is_solved_exactly(seed, k, m, scale):
 
 
 # 4 ------------------------------------------------------------------------------------
-QP = [b for b in ("osqp", "clarabel", "proxqp", "cvxpy", "qpsolvers:clarabel",
-                  "qpsolvers:highs", "qpsolvers:osqp", "qpsolvers:scs")]
-
-
 @pytest.mark.filterwarnings("ignore::UserWarning", "ignore::PendingDeprecationWarning")
-@pytest.mark.parametrize("backend", QP)
 @pytest.mark.parametrize("c", [1e8, 1e-8])
-def test_qp_backends_found_means_right_in_other_force_units(backend, c):
+def test_qp_backends_found_means_right_in_other_force_units(qp_backend, c):
     """Two nodes with the flexibility in other force units (B × c: forces scale by 1/c).
     The QP backends reported found with S_T 2 % (proxqp: 18 %) off; found must mean the
     forces of the unit problem (Lemke's, exact) within 1e-6."""
-    if backend not in lcpfric.available_backends():
-        pytest.skip(f"{backend} is not installed here")
+    backend = qp_backend
     base = springs.two_nodes(mu=0.3)
     scaled = ContactProblem(B_nn=base.B_nn * c, B_nt=base.B_nt * c, B_tn=base.B_tn * c,
                             B_tt=base.B_tt * c, mu=base.mu, beta=base.beta, F_n=base.F_n,
