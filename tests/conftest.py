@@ -9,9 +9,15 @@ The table is ``tests/tolerances.py`` (a module, because the independent checker
   (``tolerance.solve``, ``.force``, ``.units``, ``.dlambda``, ``.must_solve``,
   ``.known_failures``; ``tolerance.options(**extra)`` the keyword options of the solve);
 - ``tolerances``: the table's module, for a look-up of another backend (``tol_of(name)``).
+
+Tests that take more than a few seconds are marked ``slow`` and left out by default
+(``addopts`` in pyproject.toml); ``python -m pytest -m "slow or not slow"`` runs them too.
+Whole tests are marked where they are defined; single parametrisations in ``SLOW`` below.
 """
 
 from __future__ import annotations
+
+import re
 
 import pytest
 import tolerances as _tolerances
@@ -21,6 +27,32 @@ from lcpfric.backends import BACKENDS, QPSOLVERS_PREFIX
 
 ALL_BACKENDS = _tolerances.known_backends()
 QP_BACKENDS = [b for b in ALL_BACKENDS if b != "lemke"]
+
+# Parametrisations marked slow (node ids relative to tests/, ``*`` any text), with the
+# time measured on a busy 2-core machine; the rest of each test stays in the default run.
+SLOW = {
+    "test_adversarial.py::test_qp_backend[*-units]": "2-13 s each (cvxpy 13 s)",
+    "test_qp_backends.py::test_direct_at_mu_positive_never_passes_a_wrong_answer[proxqp-1]":
+        "12 s",
+    "test_siconos_lemke.py::test_siconos_fc2d[fc2d_granularflowonwall_02020_00213]": "8 s",
+    "test_siconos_lemke.py::test_siconos_fc2d[FrictionContactProblem00237]": "5 s",
+    "test_lemke.py::test_friction_lcp_found_iff_a_solution_exists[11]": "4 s",
+    "test_lemke.py::test_friction_lcp_found_iff_a_solution_exists[23]": "6 s",
+    "test_lemke.py::test_friction_lcp_found_iff_a_solution_exists[35]": "3 s",
+    "test_lemke.py::test_friction_lcp_found_iff_a_solution_exists[47]": "3.5 s",
+    "test_lemke.py::test_friction_lcp_found_iff_a_solution_exists[59]": "5 s",
+    "test_io.py::test_every_file_parses_with_consistent_sizes["
+    "fc2d_granularflowonwall_02020_00213.dat]": "3.6 s",
+}
+
+
+_SLOW = re.compile("|".join(re.escape(p).replace(r"\*", ".*") for p in SLOW))
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if _SLOW.fullmatch(item.nodeid.split("tests/", 1)[-1]):
+            item.add_marker(pytest.mark.slow)
 
 
 def _skip_unless_installed(name: str) -> None:

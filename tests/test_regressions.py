@@ -130,6 +130,7 @@ def test_proxqp_on_siconos_00727_returns():
 
 
 # 7 ------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_fixed_increments_see_the_slip():
     """With 100 or 400 fixed increments Example 1 reported no slip at all: the slip
     threshold was relative to the totals (|r| ≈ 12.8) while a node slips 1e-8 per
@@ -203,6 +204,7 @@ def test_a_missing_extra_is_named_in_one_line(monkeypatch):
 
 
 # 10 -----------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_round_off_sized_siconos_problem_is_solved_in_its_own_scale():
     """fc2d_granularflowonwall_00667: max |r| = 5e-19, the whole right-hand side at
     round-off size. It came back found in 45 pivots with z_min = −2.2e-19, 0.4 of the

@@ -42,6 +42,7 @@ def _slip_nodes(res, seg):
     return out
 
 
+@pytest.mark.slow
 def test_mesh_sizes_and_paper_interface():
     assert "layer" in SCENES
     for r in (1, 2, 3):
@@ -208,6 +209,7 @@ def test_bad_scene_parameters():
         run(layer(), lambda1=-1.0)
 
 
+@pytest.mark.slow
 def test_trial_solves_and_predicted_bases_agree_on_a_fine_mesh_with_low_friction():
     """μ = 0.2, λ₁ = 3.5, 153 nodes: 345 steps. Here a warm-started Lemke run once ended on a
     basis infeasible by 1.6e-8 in the original units (within the scaled tolerance); the
