@@ -24,8 +24,8 @@ Whatever follows the data is a free-text comment; it is kept in :attr:`SiconosDa
 (and in ``ContactProblem.meta["comment"]``).
 
     >>> import lcpfric.io as sio
-    >>> lcp = sio.read_siconos(sio.data_dir() / "lcp" / "lcp_deudeu.dat")  # doctest: +SKIP
-    >>> lcp.M.tolist(), lcp.r.tolist()                                      # doctest: +SKIP
+    >>> lcp = sio.read_siconos(sio.data_dir() / "lcp" / "lcp_deudeu.dat")
+    >>> lcp.M.tolist(), lcp.r.tolist()
     ([[2.0, 1.0], [1.0, 2.0]], [-5.0, -6.0])
 """
 
