@@ -71,19 +71,13 @@ def test_scaled_friction_lcp_is_solved_exactly(seed, k, m, scale):
 
 
 # 4 ------------------------------------------------------------------------------------
-QP = [b for b in ("osqp", "clarabel", "proxqp", "cvxpy", "qpsolvers:clarabel",
-                  "qpsolvers:highs", "qpsolvers:osqp", "qpsolvers:scs")]
-
-
 @pytest.mark.filterwarnings("ignore::UserWarning", "ignore::PendingDeprecationWarning")
-@pytest.mark.parametrize("backend", QP)
 @pytest.mark.parametrize("c", [1e8, 1e-8])
-def test_qp_backends_found_means_right_in_other_force_units(backend, c):
+def test_qp_backends_found_means_right_in_other_force_units(qp_backend, c):
     """Two nodes with the flexibility in other force units (B × c: forces scale by 1/c).
     The QP backends reported found with S_T 2 % (proxqp: 18 %) off; found must mean the
     forces of the unit problem (Lemke's, exact) within 1e-6."""
-    if backend not in lcpfric.available_backends():
-        pytest.skip(f"{backend} is not installed here")
+    backend = qp_backend
     base = springs.two_nodes(mu=0.3)
     scaled = ContactProblem(B_nn=base.B_nn * c, B_nt=base.B_nt * c, B_tn=base.B_tn * c,
                             B_tt=base.B_tt * c, mu=base.mu, beta=base.beta, F_n=base.F_n,
@@ -136,6 +130,7 @@ def test_proxqp_on_siconos_00727_returns():
 
 
 # 7 ------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_fixed_increments_see_the_slip():
     """With 100 or 400 fixed increments Example 1 reported no slip at all: the slip
     threshold was relative to the totals (|r| ≈ 12.8) while a node slips 1e-8 per
@@ -209,6 +204,7 @@ def test_a_missing_extra_is_named_in_one_line(monkeypatch):
 
 
 # 10 -----------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_round_off_sized_siconos_problem_is_solved_in_its_own_scale():
     """fc2d_granularflowonwall_00667: max |r| = 5e-19, the whole right-hand side at
     round-off size. It came back found in 45 pivots with z_min = −2.2e-19, 0.4 of the
