@@ -24,9 +24,9 @@ __all__ = ["from_stiffness", "one_node", "two_nodes", "three_nodes", "chain", "b
 
 def inclined(k: int, node: int, stiffness: float, angle: float) -> np.ndarray:
     """Stiffness of one spring at ``node`` inclined by ``angle`` (radians) from the normal."""
-    a = np.zeros(2 * k)
-    a[node], a[k + node] = np.cos(angle), np.sin(angle)
-    return stiffness * np.outer(a, a)
+    a = np.zeros((2, k))  # (normal, tangential) × nodes, the order of B
+    a[:, node] = np.cos(angle), np.sin(angle)
+    return stiffness * np.outer(a.ravel(), a.ravel())
 
 
 def from_stiffness(K, *, mu, beta, f0=None, df=None, name: str = "", **meta) -> ContactProblem:
@@ -48,8 +48,8 @@ def from_stiffness(K, *, mu, beta, f0=None, df=None, name: str = "", **meta) -> 
     k = K.shape[0] // 2
     B = np.linalg.inv(K)
     B = 0.5 * (B + B.T)
-    F0 = B @ (np.zeros(2 * k) if f0 is None else np.asarray(f0, float))
-    dF = B @ (np.zeros(2 * k) if df is None else np.asarray(df, float))
+    F0 = B @ (np.zeros(K.shape[0]) if f0 is None else np.asarray(f0, float))
+    dF = B @ (np.zeros(K.shape[0]) if df is None else np.asarray(df, float))
     return ContactProblem(
         B_nn=B[:k, :k], B_nt=B[:k, k:], B_tn=B[k:, :k], B_tt=B[k:, k:], mu=mu, beta=beta,
         F_n=F0[:k], F_t=F0[k:], dF_n=dF[:k], dF_t=dF[k:], name=name, meta=dict(meta),
@@ -74,7 +74,7 @@ def two_nodes(*, mu: float = 0.3, k_c: float = 1.0, press=(1.0, 0.6),
     and further by ``λ push``; an inclined spring ``k_s`` at node 0 couples its
     ``u_n, u_t``."""
     k = 2
-    K = np.eye(2 * k)
+    K = np.eye(4)  # u_n of both nodes, then u_t
     for a, b in ((0, 1), (2, 3)):
         K[np.ix_([a, b], [a, b])] += k_c * np.array([[1.0, -1.0], [-1.0, 1.0]])
     K += inclined(k, 0, k_s, angle)
@@ -90,7 +90,7 @@ def three_nodes(*, mu: float = 0.4, k_c: float = 2.0, press=(1.0, 1.5, 0.2),
     node 2 starts with a gap and is pushed down (``lift < 0``) as λ grows, so that the history sees
     closing, opening and slip events of both signs."""
     k = 3
-    K = np.eye(2 * k) * np.array([1.0, 1.2, 0.9, 1.0, 0.8, 1.1])
+    K = np.diag([1.0, 1.2, 0.9, 1.0, 0.8, 1.1])  # u_n of the nodes, then u_t
     for off in (0, k):
         for a in range(k - 1):
             i, j = off + a, off + a + 1
@@ -112,7 +112,7 @@ def chain(k: int = 20, *, seed: int = 0, mu: float = 0.3, press: float = 1.0,
     if k < 1:
         raise InputError(f"k: need at least one node, got {k}")
     rng = np.random.default_rng(seed)
-    K = np.diag(rng.uniform(0.5, 1.5, 2 * k))
+    K = np.diag(rng.uniform(0.5, 1.5, (2, k)).ravel())  # u_n of the nodes, then u_t
     for off in (0, k):
         for a in range(k - 1):
             i, j = off + a, off + a + 1

@@ -41,14 +41,15 @@ def _flexibility(k: int, rng: np.random.Generator, coupling: float):
     K = np.exp(-np.abs(d) / ell)
     C = coupling * np.sign(d) * np.exp(-np.abs(d) / ell)
     B = np.block([[K, C], [C.T, 0.8 * K]])
-    s = rng.uniform(0.7, 1.3, 2 * k)
+    n = B.shape[0]
+    s = rng.uniform(0.7, 1.3, n)
     B = s[:, None] * B * s[None, :]
-    L = rng.standard_normal((2 * k, 2 * k))
-    B = B + 0.1 * (L @ L.T) / (2 * k) + 0.05 * np.eye(2 * k)
+    L = rng.standard_normal((n, n))
+    B = B + 0.1 * (L @ L.T) / n + 0.05 * np.eye(n)
     B = 0.5 * (B + B.T)
     lam = np.linalg.eigvalsh(B)[0]
     if lam < 0.05:  # the coupling can eat the kernel's definiteness: restore a margin
-        B = B + (0.05 - lam) * np.eye(2 * k)
+        B = B + (0.05 - lam) * np.eye(n)
     return x, B
 
 
