@@ -13,18 +13,18 @@ E, NU = 210.0, 0.3
 def _distorted(x, y, seed=0, amount=0.25):
     """A tensor block whose interior nodes are moved at random (boundary kept straight)."""
     m = block(x, y)
-    p = m.p.copy()
     h = min(np.diff(x).min(), np.diff(y).min())
-    inner = np.setdiff1d(np.arange(p.shape[1]), m.boundary_nodes())
-    p[:, inner] += amount * h * np.random.default_rng(seed).uniform(-1, 1, (2, inner.size))
-    return type(m)(p, m.t, _boundaries=m.boundaries)
+    inner = np.setdiff1d(np.arange(m.p.shape[1]), m.boundary_nodes())
+    move = np.zeros_like(m.p)
+    move[:, inner] = amount * h * np.random.default_rng(seed).uniform(-1, 1, (2, inner.size))
+    return m.morphed(lambda p: p[0] + move[0], lambda p: p[1] + move[1])
 
 
 def _solve(body, loads):
     """The body's own restrained solve (no contact nodes condensed)."""
     f, _ = body.load_vector(loads)
     u = condense(body, []).displacement(f, np.zeros(0), np.zeros(len(body.rigid)))
-    return u, np.column_stack([u[body.basis.nodal_dofs[0]], u[body.basis.nodal_dofs[1]]])
+    return u, u[body.dofs]
 
 
 def test_patch_plane_strain():

@@ -106,9 +106,7 @@ def test_bonded_matches_full_solve(upper_free, kind):
 
 
 def _shift(m):
-    p = m.p.copy()
-    p[0] += 3.0
-    return type(m)(p, m.t, _boundaries=m.boundaries)
+    return m.translated((3.0, 0.0))
 
 
 def test_flexibility_is_symmetric_positive_definite():

@@ -18,7 +18,8 @@ A pipeline that reads top to bottom (mesh → body → condensation → contact 
     >>> round(float(prob.HF[0]), 12)   # −(work of the pressure 0.1 × width 2 per unit q_y)
     0.2
 
-Modules: :mod:`~lcpfric.fem.elasticity` (weak forms), :mod:`~lcpfric.fem.meshes`,
+Modules: :mod:`~lcpfric.fem.elasticity` (the material laws :class:`PlaneStrain` and
+:class:`Axisymmetric`), :mod:`~lcpfric.fem.meshes`,
 :mod:`~lcpfric.fem.body`, :mod:`~lcpfric.fem.condense` (eq. (16)–(18)),
 :mod:`~lcpfric.fem.contact` (pairing and the sign conventions, eq. (19), (25), (28), (35)),
 :mod:`~lcpfric.fem.model` (several bodies and regions → ``ContactProblem``),
@@ -32,7 +33,7 @@ check("skfem", "fem", "lcpfric.fem (the finite-element layer)")
 from .body import Body, NodalForce, Pressure, RigidForce, Support, Traction  # noqa: E402
 from .condense import Condensed, condense  # noqa: E402
 from .contact import ContactPair, PairGeometry, pair_nodes  # noqa: E402
-from .elasticity import lame, stiffness_form  # noqa: E402
+from .elasticity import LAWS, Axisymmetric, Law, PlaneStrain  # noqa: E402
 from .fields import BodyField, Fields, RegionTraction, export_vtu, recover  # noqa: E402
 from .meshes import block, graded, refined_line  # noqa: E402
 from .model import ContactModel, LoadPattern  # noqa: E402
@@ -51,8 +52,10 @@ __all__ = [
     "pair_nodes",
     "ContactModel",
     "LoadPattern",
-    "lame",
-    "stiffness_form",
+    "Law",
+    "PlaneStrain",
+    "Axisymmetric",
+    "LAWS",
     "block",
     "graded",
     "refined_line",

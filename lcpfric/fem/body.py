@@ -1,7 +1,9 @@
-"""An elastic body: mesh, material, kinematics, supports, loads and rigid-body unknowns.
+"""An elastic body: mesh, material law, supports, loads and rigid-body unknowns.
 
 A :class:`Body` is a scikit-fem quadrilateral mesh with named boundaries, ``E``, ``nu`` and
-``kind`` (``"plane_strain"`` or ``"axisymmetric"``). Its displacement is vector Q1 (bilinear
+``kind`` (``"plane_strain"`` or ``"axisymmetric"``), which picks the material law once
+(:attr:`Body.law`, a :class:`~lcpfric.fem.elasticity.PlaneStrain` or
+:class:`~lcpfric.fem.elasticity.Axisymmetric`). Its displacement is vector Q1 (bilinear
 on each quadrilateral) unless ``element`` says otherwise.
 
 Supports fix displacement components on named boundaries or nodes. Rigid-body unknowns
@@ -28,12 +30,11 @@ import numpy as np
 from skfem import Basis, ElementQuad1, ElementVector, FacetBasis, Mesh, asm
 
 from ..errors import InputError, ModelError
-from . import elasticity as el
+from .elasticity import Law, law_of
 
 __all__ = ["Body", "Support", "Pressure", "Traction", "NodalForce", "RigidForce"]
 
 _COMP = {"x": 0, "y": 1, "r": 0, "z": 1}
-_MODES = {"plane_strain": ("x", "y", "rz"), "axisymmetric": ("z",)}
 
 
 @dataclass(frozen=True)
@@ -82,10 +83,9 @@ class RigidForce:
     value: float
 
 
-def _describe(kind: str, coef: np.ndarray) -> str:
+def _describe(modes: tuple[str, ...], coef: np.ndarray) -> str:
     names = {"x": "translation along x", "y": "translation along y", "rz": "rotation in-plane",
              "z": "translation along the axis z"}
-    modes = _MODES[kind]
     c = coef / np.abs(coef).max()
     parts = [f"{c[j]:+.3g}·({names[modes[j]]})" for j in range(len(modes)) if abs(c[j]) > 1e-9]
     return " ".join(parts) if len(parts) > 1 else names[modes[int(np.abs(c).argmax())]]
@@ -117,34 +117,43 @@ class Body:
     element: object = field(default_factory=lambda: ElementVector(ElementQuad1()))
 
     def __post_init__(self):
-        if self.kind not in el.KINDS:
-            raise InputError(f"kind: expected one of {el.KINDS}, got {self.kind!r}")
-        if not (self.E > 0 and -1.0 < self.nu < 0.5):
-            raise InputError(f"E, nu: need E > 0 and −1 < ν < 0.5, got {self.E}, {self.nu}")
-        bad = [m for m in self.rigid if m not in _MODES[self.kind]]
+        modes = self.law.modes  # the law is chosen (and E, nu checked) here, once
+        bad = [m for m in self.rigid if m not in modes]
         if bad:
             raise InputError(f"rigid: {bad} not rigid modes of a {self.kind} body "
-                             f"(allowed: {_MODES[self.kind]})")
+                             f"(allowed: {modes})")
         object.__setattr__(self, "supports", tuple(self.supports))
         object.__setattr__(self, "rigid", tuple(self.rigid))
+
+    @cached_property
+    def law(self) -> Law:
+        """The material law of ``kind`` (:mod:`lcpfric.fem.elasticity`)."""
+        return law_of(self.kind, self.E, self.nu)
 
     # ------------------------------------------------------------------ assembly
     @cached_property
     def basis(self) -> Basis:
-        return Basis(self.mesh, self.element)
+        """The element basis, with the law's quadrature (:attr:`Law.intorder`)."""
+        return Basis(self.mesh, self.element, intorder=self.law.intorder)
 
     @property
     def ndof(self) -> int:
         return self.basis.N
 
     def node_dofs(self, nodes) -> np.ndarray:
-        """``(len(nodes), 2)`` dof indices of the two components at ``nodes``."""
-        return self.basis.nodal_dofs[:, np.asarray(nodes, int)].T
+        """``(len(nodes), 2)`` dof indices of the two components at ``nodes``, in order."""
+        d = self.basis.get_dofs(nodes=np.asarray(nodes, int)).nodal
+        return np.column_stack([d["u^1"], d["u^2"]])
+
+    @cached_property
+    def dofs(self) -> np.ndarray:
+        """``(nnodes, 2)``: the dofs of every node (:meth:`node_dofs` of all nodes)."""
+        return self.node_dofs(np.arange(self.mesh.nvertices))
 
     @cached_property
     def K(self):
         """The stiffness matrix of eq. (12) (sparse CSR, no supports applied)."""
-        return asm(el.stiffness_form(self.E, self.nu, self.kind), self.basis).tocsr()
+        return asm(self.law.stiffness(), self.basis).tocsr()
 
     def boundary_facets(self, name: str) -> np.ndarray:
         b = self.mesh.boundaries or {}
@@ -156,6 +165,14 @@ class Body:
     def boundary_nodes(self, name: str) -> np.ndarray:
         return np.unique(self.mesh.facets[:, self.boundary_facets(name)])
 
+    def facet_basis(self, name: str) -> FacetBasis:
+        """The body's basis on the facets of boundary ``name`` (outward normals ``w.n``)."""
+        return FacetBasis(self.mesh, self.element, facets=self.boundary_facets(name))
+
+    def boundary_integral(self, form, name: str) -> np.ndarray:
+        """``(nnodes, 2)``: the linear ``form`` assembled on boundary ``name``, per node."""
+        return asm(form, self.facet_basis(name))[self.dofs]
+
     def load_vector(self, loads) -> tuple[np.ndarray, np.ndarray]:
         """``(f, g)``: the nodal load vector of eq. (15) from this body's loads in ``loads``,
         and the generalized forces on its carrier (one per rigid mode)."""
@@ -164,10 +181,9 @@ class Body:
             if ld.body != self.name:
                 continue
             if isinstance(ld, (Pressure, Traction)):
-                fb = FacetBasis(self.mesh, self.element, facets=self.boundary_facets(ld.boundary))
-                form = (el.pressure(ld.p, self.kind) if isinstance(ld, Pressure)
-                        else el.traction(ld.t, self.kind))
-                f += asm(form, fb)
+                form = (self.law.pressure(ld.p) if isinstance(ld, Pressure)
+                        else self.law.traction(ld.t))
+                f += asm(form, self.facet_basis(ld.boundary))
             elif isinstance(ld, NodalForce):
                 d = self.node_dofs(np.atleast_1d(ld.nodes))
                 np.add.at(f, d[:, 0], ld.f[0])
@@ -188,12 +204,12 @@ class Body:
         xc = (np.mean(p, axis=1) if self.rigid_center is None
               else np.asarray(self.rigid_center, float))
         R = np.zeros((self.ndof, len(modes)))
-        d = self.basis.nodal_dofs
+        d = self.dofs
         for j, m in enumerate(modes):
             if m == "rz":
-                R[d[0], j], R[d[1], j] = -(p[1] - xc[1]), p[0] - xc[0]
+                R[d[:, 0], j], R[d[:, 1], j] = -(p[1] - xc[1]), p[0] - xc[0]
             else:
-                R[d[_COMP[m]], j] = 1.0
+                R[d[:, _COMP[m]], j] = 1.0
         return R
 
     def supported_dofs(self) -> np.ndarray:
@@ -206,10 +222,9 @@ class Body:
             if not comps:
                 raise InputError(f"Support.components: {s.components!r} names no component")
             out.append(self.node_dofs(nodes)[:, comps].ravel())
-        if self.kind == "axisymmetric":
-            scale = np.ptp(self.mesh.p[0]) or 1.0
-            axis = np.flatnonzero(np.abs(self.mesh.p[0]) < 1e-12 * scale)
-            out.append(self.node_dofs(axis)[:, 0])
+        axis = self.law.on_axis(self.mesh.p)
+        if axis.size:
+            out.append(self.dofs[axis, 0])
         return np.unique(np.concatenate(out)) if out else np.zeros(0, int)
 
     def restraint(self, avoid=()) -> tuple[np.ndarray, np.ndarray]:
@@ -220,7 +235,7 @@ class Body:
         chosen greedily among nodes far apart (avoiding the nodes ``avoid``, normally the
         contact nodes), so that the added restraint is statically determinate.
         """
-        modes = _MODES[self.kind]
+        modes = self.law.modes
         R = self.rigid_field(modes)
         D = list(self.supported_dofs())
         sv = np.linalg.svd(R[D], compute_uv=False) if D else np.zeros(0)
@@ -231,12 +246,12 @@ class Body:
             declared = np.array([[1.0 if m == d else 0.0 for m in modes] for d in self.rigid])
             if declared.size == 0:
                 raise ModelError(f"body {self.name!r} is free to move rigidly: "
-                                 f"{_describe(self.kind, free[0])} is not restrained; add a "
+                                 f"{_describe(modes, free[0])} is not restrained; add a "
                                  "support or declare it a rigid-body unknown (`rigid=`)")
             for v in free:
                 c, *_ = np.linalg.lstsq(declared.T, v, rcond=None)
                 if np.linalg.norm(declared.T @ c - v) > 1e-8:
-                    raise ModelError(f"body {self.name!r}: {_describe(self.kind, v)} is "
+                    raise ModelError(f"body {self.name!r}: {_describe(modes, v)} is "
                                      f"neither supported nor among the rigid unknowns "
                                      f"{self.rigid} (a rotation about another point? "
                                      "set `rigid_center`)")
@@ -249,7 +264,7 @@ class Body:
         order = [nodes[np.argmax(np.linalg.norm(p[:, nodes] - p.mean(1)[:, None], axis=0))]]
         order.append(nodes[np.argmax(np.linalg.norm(p[:, nodes] - p[:, [order[0]]], axis=0))])
         for n in list(order) + list(nodes):
-            for dof in self.node_dofs([n])[0]:
+            for dof in self.dofs[n]:
                 if dof in D:
                     continue
                 trial = R[D + [dof]]

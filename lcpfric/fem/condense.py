@@ -25,6 +25,7 @@ A constrained contact component has zero flexibility: its rows and columns of ``
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg as sla
@@ -44,10 +45,11 @@ class Condensed:
     Attributes
     ----------
     body : Body
-    nodes : (nc,) contact node indices
-    B : (2nc, 2nc) flexibility ``K̂⁻¹`` on the dofs ``[u_x, u_y]`` of each node in turn
+    nodes : (nc,) contact node indices (sorted)
+    B : flexibility ``K̂⁻¹`` on the contact dofs: the components ``[u_x, u_y]`` of each
+        node in turn (rows :attr:`local`)
     K_hat : the condensed stiffness on the free contact dofs
-    alpha_c : (2nc, m) rigid field at the contact dofs; ``alpha`` : (ndof, m) everywhere
+    alpha_c : (rows of ``B``, m) rigid field at the contact dofs; ``alpha`` : (ndof, m)
     constrained : dofs attached to the carrier
     """
 
@@ -59,8 +61,18 @@ class Condensed:
     alpha_c: np.ndarray
     constrained: np.ndarray
     _order: np.ndarray  # free dofs, internal first, contact (free components) last
-    _cmask: np.ndarray  # which of the 2nc contact components are free
+    _cmask: np.ndarray  # which of the contact components (rows of B) are free
     _lu: object
+
+    @cached_property
+    def local(self) -> np.ndarray:
+        """``(nc, 2)``: the rows of ``B`` (and of ``alpha_c``) of each contact node's
+        components."""
+        return np.arange(self.B.shape[0]).reshape(self.nodes.size, -1)
+
+    def rows(self, nodes) -> np.ndarray:
+        """``(len(nodes), 2)``: :attr:`local` of the contact nodes ``nodes``."""
+        return self.local[np.searchsorted(self.nodes, np.asarray(nodes, int))]
 
     def _solve(self, f: np.ndarray, f_contact: np.ndarray | None = None) -> np.ndarray:
         b = np.array(f[self._order], dtype=float)
@@ -69,7 +81,8 @@ class Condensed:
         return self._lu.solve(b) if b.size else b
 
     def response(self, f: np.ndarray) -> np.ndarray:
-        """``T F_ext`` (eq. (18)): contact-node displacements (2nc) due to load ``f`` alone."""
+        """``T F_ext`` (eq. (18)): contact-node displacements (rows of ``B``) due to load
+        ``f`` alone."""
         out = np.zeros(self._cmask.size)
         nc = np.count_nonzero(self._cmask)
         if nc:
@@ -82,8 +95,8 @@ class Condensed:
         return out if g is None else out + g
 
     def displacement(self, f: np.ndarray, f_contact: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """The whole displacement field under load ``f``, contact forces ``f_contact`` (2nc,
-        on this body) and rigid motion ``q``: ``u_def + α q``."""
+        """The whole displacement field under load ``f``, contact forces ``f_contact`` (rows
+        of ``B``, on this body) and rigid motion ``q``: ``u_def + α q``."""
         u = np.zeros(self.body.ndof)
         u[self._order] = self._solve(f, f_contact)
         return u + self.alpha @ np.asarray(q, float)
@@ -93,20 +106,19 @@ def _node_order(body: Body, dofs: np.ndarray) -> np.ndarray:
     """``dofs`` reordered node by node in a minimum-degree order of their nodes' graph."""
     if dofs.size == 0:
         return dofs
-    nd = body.basis.nodal_dofs
+    nd = body.dofs  # (nnodes, components)
     node_of = np.empty(body.ndof, int)
     comp_of = np.empty(body.ndof, int)
-    for c in range(nd.shape[0]):
-        node_of[nd[c]] = np.arange(nd.shape[1])
-        comp_of[nd[c]] = c
+    node_of[nd] = np.arange(nd.shape[0])[:, None]
+    comp_of[nd] = np.arange(nd.shape[1])
     nodes = np.unique(node_of[dofs])
-    G = abs(body.K[nd[0][nodes]][:, nd[0][nodes]]).tocsr()
+    G = abs(body.K[nd[nodes, 0]][:, nd[nodes, 0]]).tocsr()
     G.data[:] = -1.0
     G.setdiag(0.0)
     G.eliminate_zeros()
     G = (G + sp.diags(1.0 - np.asarray(G.sum(axis=1)).ravel())).tocsc()  # SPD, same graph
     perm = spla.splu(G, permc_spec="MMD_AT_PLUS_A", options=dict(SymmetricMode=True)).perm_c
-    rank = np.empty(body.mesh.p.shape[1], int)
+    rank = np.empty(nd.shape[0], int)
     rank[nodes] = perm
     return dofs[np.lexsort((comp_of[dofs], rank[node_of[dofs]]))]
 

@@ -36,6 +36,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from skfem import Functional, LinearForm
+from skfem.helpers import dot
 
 from ..errors import InputError, ModelError
 from .body import Body
@@ -74,33 +76,22 @@ class PairGeometry:
     measure: np.ndarray
 
 
-def _facets(body: Body, name: str):
-    m = body.mesh
-    f = body.boundary_facets(name)
-    v = m.facets[:, f]
-    e = m.p[:, v[1]] - m.p[:, v[0]]
-    nrm = np.vstack([e[1], -e[0]])  # length-weighted normal of each facet
-    cen = m.p[:, m.t[:, m.f2t[0, f]]].mean(axis=1)
-    mid = 0.5 * (m.p[:, v[0]] + m.p[:, v[1]])
-    nrm *= np.where(np.sum(nrm * (mid - cen), axis=0) < 0, -1.0, 1.0)
-    return v, nrm, np.linalg.norm(e, axis=0)
+@LinearForm
+def _normal(v, w):
+    """``∫ n·φ dΓ``: at a node, the length-weighted sum of its facets' outward normals."""
+    return dot(w.n, v)
 
 
-def _tributary(body: Body, name: str, nodes: np.ndarray) -> np.ndarray:
-    v, _, L = _facets(body, name)
-    pos = {int(n): j for j, n in enumerate(nodes)}
-    out = np.zeros(nodes.size)
-    r = body.mesh.p[0]
-    for s in range(2):
-        near, far = v[s], v[1 - s]
-        if body.kind == "axisymmetric":
-            w = 2 * np.pi * (3 * r[near] + r[far]) / 4 * L / 2
-        else:
-            w = L / 2
-        for nd, wi in zip(near, w, strict=True):
-            if int(nd) in pos:
-                out[pos[int(nd)]] += wi
-    return out
+_length = Functional(lambda w: 1.0 + 0.0 * w.x[0])  # per facet, with ``elemental``
+
+
+def _outward(body: Body, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The nodes of boundary ``name``, their unit outward normals ``(n, 2)`` (the
+    length-weighted mean of the adjacent facets' normals) and the facet lengths."""
+    nodes = body.boundary_nodes(name)
+    n = body.boundary_integral(_normal, name)[nodes]
+    lengths = _length.elemental(body.facet_basis(name))
+    return nodes, n / np.linalg.norm(n, axis=1)[:, None], lengths
 
 
 def pair_nodes(body1: Body, body2: Body, pair: ContactPair) -> PairGeometry:
@@ -115,15 +106,8 @@ def pair_nodes(body1: Body, body2: Body, pair: ContactPair) -> PairGeometry:
     if pair.mu < 0:
         raise InputError(f"ContactPair.mu: must be ≥ 0, got {pair.mu}")
     a_nodes = body1.boundary_nodes(pair.contactor_boundary)
-    vb, nrm, L = _facets(body2, pair.target_boundary)
-    b_nodes = np.unique(vb)
-    pos = {int(n): j for j, n in enumerate(b_nodes)}
-    nb = np.zeros((2, b_nodes.size))
-    for s in range(2):
-        for nd, col in zip(vb[s], nrm.T, strict=True):
-            nb[:, pos[int(nd)]] += col
-    nb /= np.linalg.norm(nb, axis=0)
-    n_b = -nb  # into the target
+    b_nodes, out, L = _outward(body2, pair.target_boundary)
+    n_b = -out.T  # into the target
     t_b = np.vstack([-n_b[1], n_b[0]])
     xa, xb = body1.mesh.p[:, a_nodes], body2.mesh.p[:, b_nodes]
     d = xa[:, :, None] - xb[:, None, :]  # (2, na, nb)
@@ -143,5 +127,6 @@ def pair_nodes(body1: Body, body2: Body, pair: ContactPair) -> PairGeometry:
                          "are matched to several contactor nodes")
     n, t = n_b[:, j].T, t_b[:, j].T
     beta = np.einsum("ij,ij->i", n, (xb[:, j] - xa).T)
+    measure = body1.boundary_integral(body1.law.ring(), pair.contactor_boundary)[a_nodes, 0]
     return PairGeometry(pair=pair, a=a_nodes, b=b_nodes[j], n=n, t=t, beta=beta, x=xa.T,
-                        measure=_tributary(body1, pair.contactor_boundary, a_nodes))
+                        measure=measure)

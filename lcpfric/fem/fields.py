@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import elasticity as el
+from .elasticity import stress_functionals
 
 __all__ = ["BodyField", "RegionTraction", "Fields", "recover", "export_vtu"]
 
@@ -60,8 +60,9 @@ def _body_load(model, patterns, name):
 
 
 def element_stress(body, u: np.ndarray) -> dict:
-    """Element averages of each stress component of the displacement vector ``u``."""
-    fs = el.stress_functionals(body.E, body.nu, body.kind)
+    """Element averages of each stress component (``body.law.components``) of the
+    displacement vector ``u``."""
+    fs = stress_functionals(body.law)
     uh = body.basis.interpolate(u)
     area = fs.pop("area").elemental(body.basis, u=uh)
     return {c: f.elemental(body.basis, u=uh) / area for c, f in fs.items()}
@@ -88,8 +89,7 @@ def recover(problem, state, load: float | None = None) -> Fields:
         else:  # a body with no contact: nothing condensed, solve it whole
             from .condense import condense
             u = condense(body, []).displacement(f, np.zeros(0), np.zeros(len(body.rigid)))
-        U = np.column_stack([u[body.basis.nodal_dofs[0]], u[body.basis.nodal_dofs[1]]])
-        out[nm] = BodyField(u=U, stress=element_stress(body, u))
+        out[nm] = BodyField(u=u[body.dofs], stress=element_stress(body, u))
     regions, s = [], 0
     for i, r in enumerate(model.regions):
         sl = slice(s, s + r.a.size)

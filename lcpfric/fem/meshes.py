@@ -1,9 +1,9 @@
 """Quadrilateral meshes graded toward a contact, with named boundaries.
 
 All meshes are ``skfem.MeshQuad`` tensor grids (``MeshQuad.init_tensor``) tagged
-``left, right, bottom, top``; a block may have its bottom face bent to a profile (a cylinder
-pressed on a plane, the contact face of a valve seat), in which case the tags follow the
-facets, not the coordinates.
+``left, right, bottom, top`` (``Mesh.with_boundaries``); a block may have its bottom face
+bent to a profile (a cylinder pressed on a plane, the contact face of a valve seat) by
+``Mesh.morphed``, in which case the tags follow the facets, not the coordinates.
 """
 
 from __future__ import annotations
@@ -70,9 +70,11 @@ def block(x: np.ndarray, y: np.ndarray,
     })
     if bottom_profile is None:
         return m
-    p = m.p.copy()
-    lift = np.asarray(bottom_profile(p[0]), float)
-    p[1] = p[1] + lift * (y1 - p[1]) / (y1 - y0)
-    if np.any(np.diff(np.sort(p[1][np.abs(p[0] - x0) < tol])) <= 0):
+
+    def lifted(p):
+        return p[1] + np.asarray(bottom_profile(p[0]), float) * (y1 - p[1]) / (y1 - y0)
+
+    m = m.morphed(None, lifted)  # the same mesh and named boundaries, nodes moved
+    if np.any(np.diff(np.sort(m.p[1][np.abs(m.p[0] - x0) < tol])) <= 0):
         raise InputError("bottom_profile: too large for the block height (elements fold)")
-    return MeshQuad(p, m.t, _boundaries=m.boundaries)
+    return m
