@@ -109,6 +109,34 @@ def test_thick_cylinder_lame():
     assert s2 < 4e-4 and s1 / s2 > 3.0
 
 
+def _lame_plane_error(n):
+    """The same cylinder in plane strain: a quarter of the annulus (a polar grid mapped to
+    x, y; symmetry rollers on x = 0 and y = 0), n elements through the wall and 2n round
+    the quarter."""
+    a, b, p = 1.0, 2.0, 10.0
+    r = 1.0 + graded(1.0, 1.0 / n, 1.0) ** 1.5
+    polar = block(r, np.linspace(0.0, np.pi / 2, 2 * n + 1))
+    m = polar.morphed(lambda q: q[0] * np.cos(q[1]), lambda q: q[0] * np.sin(q[1]))
+    body = Body("quarter", m, E, NU, supports=[Support("bottom", "y"), Support("top", "x")])
+    u, U = _solve(body, [Pressure("quarter", "left", p)])
+    rr = np.hypot(m.p[0], m.p[1])
+    ur = (U[:, 0] * m.p[0] + U[:, 1] * m.p[1]) / rr
+    k = p * a**2 / (b**2 - a**2)
+    exact = (1 + NU) * k / E * ((1 - 2 * NU) * rr + b**2 / rr)
+    return np.abs(ur - exact).max() / exact.max()
+
+
+def test_thick_cylinder_lame_plane_strain():
+    """Plane strain and the axisymmetric law (its z fixed) against the same closed form."""
+    e1, e2 = _lame_plane_error(16), _lame_plane_error(32)
+    print(f"Lamé, plane strain: u error {e1:.2e} → {e2:.2e}")
+    # O(h²) from Q1 and from the chords that replace the circular faces: halving h must
+    # divide the nodal error by ≈ 4; measured 1.7e-4 at 32 elements through the wall (the
+    # axisymmetric law's 1.3e-4 above, which has straight faces), 3e-4 bounds it
+    assert 3.0 < e1 / e2 < 5.0
+    assert e2 < 3e-4
+
+
 def test_free_body_names_the_motion():
     body = Body("loose", block(np.linspace(0, 1, 3), np.linspace(0, 1, 3)), E, NU,
                 supports=[Support("bottom", "y")])

@@ -28,7 +28,6 @@ from lcpfric.fem import (
     Support,
     block,
     graded,
-    recover,
     refined_line,
 )
 
@@ -73,17 +72,17 @@ def cattaneo_model(mu):
     cap = Body("cap", cap_mesh, E, NU, supports=[Support("top", "xy")], rigid=("x", "y"))
     base = Body("base", base_mesh, E, NU, supports=[Support("bottom", "xy")])
     model = ContactModel([cap, base], [ContactPair("cap", "contact", "base", "contact", mu)])
-    return model.problem(preload=[RigidForce("cap", "y", -P_LOAD)],
-                         scaled=LoadPattern([RigidForce("cap", "x", 1.0)], name="Q"),
-                         name="cattaneo")
+    return model.build(preload=[RigidForce("cap", "y", -P_LOAD)],
+                       scaled=LoadPattern([RigidForce("cap", "x", 1.0)], name="Q"),
+                       name="cattaneo")
 
 
 @pytest.fixture(scope="module")
 def hertz():
     model, loads = hertz_model()
-    prob = model.problem(preload=loads, name="hertz")
-    sol = lcpfric.solve(prob.lcp(), backend="lemke")
-    return model, loads, prob, sol
+    built = model.build(preload=loads, name="hertz")
+    sol = lcpfric.solve(built.problem.lcp(), backend="lemke")
+    return model, loads, built, sol
 
 
 def _edge(x, y):
@@ -96,14 +95,15 @@ def _edge(x, y):
 
 
 def test_hertz_half_width_and_peak_pressure(hertz):
-    model, _, prob, sol = hertz
+    model, _, built, sol = hertz
+    prob = built.problem
     r = model.regions[0]
     # pairing geometry: normal into the block, tangent +x, gap = the circle's height
     assert np.allclose(r.n, [0.0, -1.0], atol=1e-12) and np.allclose(r.t, [1.0, 0.0])
     assert np.allclose(r.beta, R - np.sqrt(R**2 - r.x[:, 0] ** 2), rtol=0, atol=1e-14 * A)
     assert sol.found
     st = prob.advance(None, sol, 0.0)
-    tr = recover(prob, st).regions[0]
+    tr = built.recover(st).regions[0]
     x = tr.x[:, 0]
     a = 0.5 * (_edge(x, tr.pressure) + _edge(-x, tr.pressure))
     p0_exact = 2 * P_LOAD / (np.pi * A)
@@ -125,8 +125,8 @@ def test_hertz_half_width_and_peak_pressure(hertz):
 def test_frictionless_matches_full_fe_on_the_contact_set(hertz):
     """μ = 0: with the LCP's contact set enforced as equalities on the *unreduced* two-body
     stiffness (Lagrange multipliers = P), the full FE solve must give the same forces."""
-    model, loads, prob, sol = hertz
-    P = prob.forces(sol).P
+    model, loads, built, sol = hertz
+    P = built.problem.forces(sol).P
     r = model.regions[0]
     act = np.flatnonzero(P > 1e-9 * P.max())
     cap, base = model.bodies["cap"], model.bodies["base"]
@@ -159,7 +159,8 @@ def test_frictionless_matches_full_fe_on_the_contact_set(hertz):
 
 def test_cattaneo_mindlin_stick_zone():
     mu = 0.3
-    prob = cattaneo_model(mu)
+    built = cattaneo_model(mu)
+    prob = built.problem
     sol0 = lcpfric.solve(prob.lcp(), backend="lemke")
     assert sol0.found
     st0 = prob.advance(None, sol0, 0.0)
@@ -167,7 +168,7 @@ def test_cattaneo_mindlin_stick_zone():
     sol = lcpfric.solve(prob.lcp(st0, Q), backend="lemke")  # one incremental LCP
     assert sol.found
     st = prob.advance(st0, sol, Q)
-    tr = recover(prob, st).regions[0]
+    tr = built.recover(st).regions[0]
     x = tr.x[:, 0]
     c_exact = A * np.sqrt(1 - Q / (mu * P_LOAD))
     # stick/slip margin μp − |q| ∝ √(c − |x|) near the stick edge: extrapolate its square
@@ -195,8 +196,8 @@ def test_cattaneo_mindlin_stick_zone():
 
 def test_body_held_by_contact_is_in_equilibrium():
     mu = 0.3
-    prob = cattaneo_model(mu)
-    model = prob.meta["model"]
+    built = cattaneo_model(mu)
+    prob, model = built.problem, built.model
     st0 = prob.advance(None, lcpfric.solve(prob.lcp(), backend="lemke"), 0.0)
     Q = 0.8 * mu * P_LOAD
     sol = lcpfric.solve(prob.lcp(st0, Q), backend="lemke")
@@ -211,7 +212,7 @@ def test_body_held_by_contact_is_in_equilibrium():
 
 def test_load_beyond_friction_capacity_is_reported():
     mu = 0.3
-    prob = cattaneo_model(mu)
+    prob = cattaneo_model(mu).problem
     st0 = prob.advance(None, lcpfric.solve(prob.lcp(), backend="lemke"), 0.0)
     sol = lcpfric.solve(prob.lcp(st0, 1.05 * mu * P_LOAD), backend="lemke")
     # no equilibrium exists (|Q| > μP): the solve must say so, not return forces

@@ -21,9 +21,7 @@ from lcpfric.fem import (
     Support,
     Traction,
     block,
-    export_vtu,
     graded,
-    recover,
 )
 
 R = np.concatenate([np.linspace(1.0, 1.6, 7), 1.6 + graded(1.4, 0.12, 1.3)[1:]])
@@ -102,12 +100,14 @@ def test_scaled_patterns_combine_linearly():
     p1 = LoadPattern([RigidForce("retainer", "z", -1e-3)], scale=2.0, name="d")
     p2 = LoadPattern([Pressure("cotter", "right", 0.01), NodalForce("seat", (2,), (0, 1e-3))],
                      scale=-0.5, name="e")
-    prob = model.problem(preload=LOADS, scaled=[p1, p2])
+    built = model.build(preload=LOADS, scaled=[p1, p2])
+    prob = built.problem
     alone = {p.name: model.problem(preload=dataclasses.replace(p, scale=1.0)) for p in (p1, p2)}
     for fld, pf in (("dF_n", "F_n"), ("dF_t", "F_t"), ("dHF", "HF")):
         want = 2.0 * getattr(alone["d"], pf) - 0.5 * getattr(alone["e"], pf)
         assert np.allclose(getattr(prob, fld), want, rtol=1e-12, atol=1e-18), fld
-        assert np.allclose(prob.meta["patterns"]["e"][fld], getattr(alone["e"], pf), rtol=1e-12)
+        own = getattr(built.loading.terms["e"], pf)  # the pattern's own terms, at scale 1
+        assert np.allclose(own, getattr(alone["e"], pf), rtol=1e-12)
     # r(λ) = r₀ + λ g exactly: the same as a preload that includes λ times the patterns
     lam = 0.7
     direct = model.problem(preload=[LoadPattern(LOADS), dataclasses.replace(p1, scale=2 * lam),
@@ -126,11 +126,12 @@ def test_tributary_measure():
 
 def test_recovered_fields_and_vtu(tmp_path):
     model = stack()
-    prob = model.problem(preload=LOADS, scaled=LoadPattern([RigidForce("retainer", "z", -0.01)]))
+    built = model.build(preload=LOADS, scaled=LoadPattern([RigidForce("retainer", "z", -0.01)]))
+    prob = built.problem
     sol = lcpfric.solve(prob.lcp(None, 1.0), backend="lemke")
     assert sol.found
     st = prob.advance(None, sol, 1.0)
-    fields = recover(prob, st)
+    fields = built.recover(st)
     f = prob.forces(sol)
     n1 = model.regions[0].a.size
     assert np.count_nonzero(f.P[:n1] > 0) > 3 and np.count_nonzero(f.P[n1:] > 0) > 3
@@ -146,7 +147,50 @@ def test_recovered_fields_and_vtu(tmp_path):
         assert np.allclose(slip, f.D_T[sl], atol=1e-9 * scale)  # from zero: D_T is the total
         s += reg.a.size
     assert {"xx", "yy", "xy", "tt"} <= set(fields.bodies["seat"].stress)
-    files = export_vtu(prob, fields, str(tmp_path / "stack"))
+    files = built.export_vtu(fields, str(tmp_path / "stack"))
     back = meshio.read(files[1])
     assert np.allclose(back.point_data["u"][:, :2], fields.bodies["cotter"].u)
     assert back.cells_dict["quad"].shape == (model.bodies["cotter"].mesh.t.shape[1], 4)
+
+
+def test_uniform_pressure_through_an_axisymmetric_contact_is_recovered_exactly():
+    """Two rings of the same material (off the axis, radial faces free) pressed by a
+    uniform pressure p: the exact solution is uniform, σ_zz = −p and σ_rr = σ_θθ = σ_rz = 0,
+    with u_r = ν p r / E and u_z = −p z / E, which Q1 reproduces exactly. So the contact
+    forces are the consistent nodal forces of the traction p, and each node's traction
+    ``P / measure`` is p to round-off (measure = ∫ 2πr φ ds; the ring area of the half
+    facets beside each node would be off by O(h/r))."""
+    p, E, nu = 0.2, 3.0, 0.3
+    r = 1.0 + graded(1.0, 0.05, 1.3)
+    lower = Body("lower", block(r, np.linspace(-1.0, 0.0, 5)), E, nu, kind="axisymmetric",
+                 supports=[Support("bottom", "z")])
+    upper = Body("upper", block(r, np.linspace(0.0, 0.5, 4)), E, nu, kind="axisymmetric",
+                 rigid=("z",))
+    model = ContactModel([upper, lower], [ContactPair("upper", "bottom", "lower", "top")])
+    built = model.build(preload=[Pressure("upper", "top", p)])
+    prob = built.problem
+    sol = lcpfric.solve(prob.lcp(), backend="lemke")
+    assert sol.found
+    fields = built.recover(prob.advance(None, sol, 0.0))
+    tr = fields.regions[0]
+    assert np.allclose(tr.pressure, p, rtol=1e-10, atol=0)
+    assert np.allclose(tr.shear, 0.0, rtol=0, atol=1e-10 * p)
+    # the ring areas of the half facets beside each node miss p by up to 0.5 % here
+    L, ri, ro = np.diff(r), r[:-1], r[1:]
+    half = np.zeros(r.size)
+    half[:-1] += np.pi * L * (3 * ri + ro) / 4
+    half[1:] += np.pi * L * (3 * ro + ri) / 4
+    assert np.allclose(np.sort(tr.x[:, 0]), r, rtol=1e-14)
+    ratio = tr.P[np.argsort(tr.x[:, 0])] / half / p
+    assert 5e-3 < np.abs(ratio - 1).max() < 6e-3
+    for nm in ("upper", "lower"):
+        s, u = fields.bodies[nm].stress, fields.bodies[nm].u
+        assert np.allclose(s["yy"], -p, rtol=1e-10, atol=0), nm
+        for c in ("xx", "xy", "tt"):
+            assert np.abs(s[c]).max() < 1e-10 * p, (nm, c)
+        x = model.bodies[nm].mesh.p
+        assert np.allclose(u[:, 0], nu * p * x[0] / E, rtol=1e-9, atol=0), nm
+    # u_z up to the rigid offset of the lower body's support at z = −1
+    z = model.bodies["lower"].mesh.p[1]
+    assert np.allclose(fields.bodies["lower"].u[:, 1], -p * (z + 1) / E, rtol=0,
+                       atol=1e-10 * p / E)

@@ -88,6 +88,32 @@ def test_equilibrium_of_the_layer_at_A(paper):
     assert np.all(np.abs(A.S_T) <= sc.mu * A.P * (1 + 1e-9))
 
 
+def test_fields_of_the_state_at_A(paper):
+    """The FE model behind the scene recovers the fields of a state: the interface
+    tractions are the state's forces over the tributary lengths, and the two bodies'
+    recovered displacements reproduce the state's gaps and accumulated slips (the same
+    linear system solved two ways: round-off only)."""
+    sc, res = paper
+    A = [s for s in res.path.steps if s.segment == 0][-1]
+    fields = sc.built.recover(A)
+    assert sc.built.problem is sc.problem and fields.load == A.load
+    tr = fields.regions[0]
+    assert tr.name == "interface"
+    assert np.array_equal(tr.pressure, A.P / sc.measure)
+    assert np.array_equal(tr.shear, A.S_T / sc.measure)
+    r = sc.built.model.regions[0]
+    ua, ub = fields.bodies["layer"].u[r.a], fields.bodies["half-plane"].u[r.b]
+    # round-off is relative to the terms that cancel in D_n (B_nn P ≈ 13 against u ≈ 3e-4:
+    # the layer's deformation is measured from its carrier); measured 6e-12 of it
+    scale = np.abs(sc.problem.B_nn @ A.P).max()
+    gap = r.beta + np.einsum("ij,ij->i", r.n, ub - ua)
+    slip = np.einsum("ij,ij->i", r.t, ua - ub)
+    assert np.allclose(gap, A.D_n, rtol=0, atol=1e-9 * scale)
+    assert np.allclose(slip, A.slip, rtol=0, atol=1e-9 * scale)
+    assert set(fields.bodies["layer"].stress) == {"xx", "yy", "xy", "zz"}
+    assert fields.bodies["layer"].stress["yy"].size == sc.quads[0]
+
+
 def test_event_sequence_has_the_papers_character(refined):
     sc, res = refined
     assert res.path.complete

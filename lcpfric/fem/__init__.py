@@ -12,10 +12,16 @@ A pipeline that reads top to bottom (mesh → body → condensation → contact 
     ...                  rigid_center=(0.0, 1.0))   # free to sink and to tilt about (0, 1)
     >>> model = fem.ContactModel([upper, lower], [fem.ContactPair("upper", "bottom",
     ...                                                             "lower", "top")])
-    >>> prob = model.problem(preload=[fem.Pressure("upper", "top", 0.1)])
+    >>> built = model.build(preload=[fem.Pressure("upper", "top", 0.1)])
+    >>> prob = built.problem   # model.problem(...) when the fields are not wanted
     >>> prob.k, prob.m, bool(np.allclose(prob.B_nt, prob.B_tn.T))
     (9, 2, True)
     >>> round(float(prob.HF[0]), 12)   # −(work of the pressure 0.1 × width 2 per unit q_y)
+    0.2
+    >>> import lcpfric
+    >>> state = prob.advance(None, lcpfric.solve(prob.lcp(), backend="lemke"), 0.0)
+    >>> fields = built.recover(state)   # displacements, stresses, contact tractions
+    >>> round(float(fields.regions[0].P.sum()), 12)   # the whole load passes the contact
     0.2
 
 Modules: :mod:`~lcpfric.fem.elasticity` (the material laws :class:`PlaneStrain` and
@@ -36,7 +42,7 @@ from .contact import ContactPair, PairGeometry, pair_nodes  # noqa: E402
 from .elasticity import LAWS, Axisymmetric, Law, PlaneStrain  # noqa: E402
 from .fields import BodyField, Fields, RegionTraction, export_vtu, recover  # noqa: E402
 from .meshes import block, graded, refined_line  # noqa: E402
-from .model import ContactModel, LoadPattern  # noqa: E402
+from .model import Built, ContactModel, Loading, LoadPattern, PatternTerms  # noqa: E402
 
 __all__ = [
     "Body",
@@ -52,6 +58,9 @@ __all__ = [
     "pair_nodes",
     "ContactModel",
     "LoadPattern",
+    "Loading",
+    "PatternTerms",
+    "Built",
     "Law",
     "PlaneStrain",
     "Axisymmetric",

@@ -5,11 +5,17 @@ rigid motion ``q``) at load factor ``λ``, each body's displacement is the restr
 under the external load ``F₀ + λ ΔF`` and its contact forces ``J^k Λ``, plus ``α q``
 (:meth:`Condensed.displacement`, eq. (16)–(18), (22)). Stresses are element averages of
 the stress at the quadrature points. Contact tractions are the pair forces divided by the
-contactor node's tributary *measure*: half the length of each adjacent contact facet in
-plane strain (force per unit thickness / length = stress), the ring area ``∫2πr ds`` over
-those half facets in axisymmetry (total ring force / area = stress). Nodal forces are
-exact; the traction is the usual lumped estimate, second-order accurate where the
-traction is smooth and poorer at a contact edge.
+contactor node's tributary *measure* ``∫ φ dΓ`` over the contact face (the law's
+:meth:`~lcpfric.fem.elasticity.Law.ring`): half the length of each adjacent contact facet
+in plane strain (force per unit thickness / length = stress), ``∫ 2πr φ ds`` in axisymmetry
+(total ring force / area = stress), which is the nodal force a uniform unit pressure puts
+on the node, so a uniform contact pressure is recovered exactly. Nodal forces are exact;
+the traction is the usual lumped estimate, second-order accurate where the traction is
+smooth and poorer at a contact edge.
+
+The model and the loads come from :meth:`ContactModel.build
+<lcpfric.fem.ContactModel.build>`: ``built.recover(state)`` and ``built.export_vtu(fields,
+prefix)``.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .condense import condense
 from .elasticity import stress_functionals
 
 __all__ = ["BodyField", "RegionTraction", "Fields", "recover", "export_vtu"]
@@ -52,13 +59,6 @@ class Fields:
     load: float
 
 
-def _body_load(model, patterns, name):
-    f = np.zeros(model.bodies[name].ndof)
-    for p in patterns:
-        f += p.scale * model.bodies[name].load_vector(p.loads)[0]
-    return f
-
-
 def element_stress(body, u: np.ndarray) -> dict:
     """Element averages of each stress component (``body.law.components``) of the
     displacement vector ``u``."""
@@ -68,44 +68,38 @@ def element_stress(body, u: np.ndarray) -> dict:
     return {c: f.elemental(body.basis, u=uh) / area for c, f in fs.items()}
 
 
-def recover(problem, state, load: float | None = None) -> Fields:
-    """The fields of every body at ``state`` (a :class:`~lcpfric.ContactState`).
-
-    ``problem`` must come from :meth:`ContactModel.problem` (it carries the model and the
-    load patterns in ``meta``); ``load`` defaults to ``state.load``.
-    """
-    model = problem.meta["model"]
+def recover(model, state, loading, load: float | None = None) -> Fields:
+    """The fields of every body of ``model`` (a :class:`~lcpfric.fem.ContactModel`) at
+    ``state`` (a :class:`~lcpfric.ContactState`) under ``loading`` (a
+    :class:`~lcpfric.fem.Loading`); ``load`` defaults to ``state.load``. Normally called
+    as :meth:`Built.recover <lcpfric.fem.Built.recover>`."""
     lam = state.load if load is None else float(load)
     Lam = np.concatenate([state.P, state.S_T])
     out = {}
     for nm, body in model.bodies.items():
-        f = _body_load(model, problem.meta["preload"], nm)
-        f += lam * _body_load(model, problem.meta["scaled"], nm)
+        f = loading.external(nm, lam)
         if nm in model.condensed:
-            c = model.condensed[nm]
             sl = model.rigid_slices.get(nm)
             q = state.q[sl] if sl is not None else np.zeros(0)
-            u = c.displacement(f, model.J[nm] @ Lam, q)
+            u = model.condensed[nm].displacement(f, model.J[nm] @ Lam, q)
         else:  # a body with no contact: nothing condensed, solve it whole
-            from .condense import condense
             u = condense(body, []).displacement(f, np.zeros(0), np.zeros(len(body.rigid)))
         out[nm] = BodyField(u=u[body.dofs], stress=element_stress(body, u))
     regions, s = [], 0
-    for i, r in enumerate(model.regions):
+    for name, r in zip(model.region_names, model.regions, strict=True):
         sl = slice(s, s + r.a.size)
         P, S = np.asarray(state.P[sl]), np.asarray(state.S_T[sl])
-        regions.append(RegionTraction(r.pair.name or f"region{i}", r.x, P, S,
-                                      P / r.measure, S / r.measure))
+        regions.append(RegionTraction(name, r.x, P, S, P / r.measure, S / r.measure))
         s += r.a.size
     return Fields(bodies=out, regions=regions, load=lam)
 
 
-def export_vtu(problem, fields: Fields, prefix: str) -> list[str]:
-    """Write one ``<prefix>_<body>.vtu`` per body (meshio) with the displacement as point
-    data and the stresses as cell data; returns the file names."""
+def export_vtu(model, fields: Fields, prefix: str) -> list[str]:
+    """Write one ``<prefix>_<body>.vtu`` per body of ``model`` (meshio) with the
+    displacement as point data and the stresses as cell data; returns the file names."""
     import meshio
 
-    model, files = problem.meta["model"], []
+    files = []
     for nm, bf in fields.bodies.items():
         m = model.bodies[nm].mesh
         pts = np.column_stack([m.p.T, np.zeros(m.p.shape[1])])

@@ -6,12 +6,16 @@ union over every region it takes part in), matches the regions node to node and 
 in the order given: pairs ``0 … k₁−1`` are region 0, and so on; rigid unknowns are stacked
 body by body in the order of ``bodies``, each body's in its ``rigid`` order.
 
-Loads come as :class:`LoadPattern` s. :meth:`ContactModel.problem` takes one fixed preload
-(the terms ``F_n, F_t, HF``) and any number of scaled patterns, which it combines with their
-``scale`` into the single load direction the stepper follows (``dF_n, dF_t, dHF`` per unit
-λ, so ``g = dr/dλ`` is exact, eq. (56)). The unscaled terms of every pattern are kept in
-``problem.meta["patterns"]`` so that other ratios can be set with
-:func:`dataclasses.replace` without condensing again.
+Loads come as :class:`LoadPattern` s: one fixed preload (the terms ``F_n, F_t, HF``) and any
+number of scaled patterns, combined with their ``scale`` into the single load direction the
+stepper follows (``dF_n, dF_t, dHF`` per unit λ, so ``g = dr/dλ`` is exact, eq. (56)).
+
+* :meth:`ContactModel.problem` returns the :class:`~lcpfric.ContactProblem` alone;
+* :meth:`ContactModel.build` returns a :class:`Built`: the problem, the model and the
+  :class:`Loading` (the patterns, each scaled pattern's own terms at scale 1, so that other
+  ratios can be set with :func:`dataclasses.replace` without condensing again, and each
+  body's nodal load vectors), from which :meth:`Built.recover` gives the fields of a
+  contact state (:mod:`lcpfric.fem.fields`).
 """
 
 from __future__ import annotations
@@ -22,10 +26,11 @@ import numpy as np
 
 from ..errors import InputError
 from ..problem import ContactProblem
+from . import fields
 from .condense import Condensed, condense
 from .contact import PairGeometry, pair_nodes
 
-__all__ = ["LoadPattern", "ContactModel"]
+__all__ = ["LoadPattern", "PatternTerms", "Loading", "Built", "ContactModel"]
 
 
 @dataclass(frozen=True)
@@ -41,15 +46,69 @@ class LoadPattern:
         object.__setattr__(self, "loads", tuple(self.loads))
 
 
-def _as_patterns(p) -> list[LoadPattern]:
+@dataclass(frozen=True, eq=False)
+class PatternTerms:
+    """The LCP load terms of one pattern at scale 1: ``F_n, F_t = Σ J^kᵀ T^k F_ext`` and
+    ``HF_k = −(α^kᵀ F_ext + g^k)`` (eq. (18), (19), (35)); ``scale`` is the pattern's."""
+
+    F_n: np.ndarray
+    F_t: np.ndarray
+    HF: np.ndarray
+    scale: float
+
+
+@dataclass(frozen=True, eq=False)
+class Loading:
+    """The loads of one problem: the ``preload`` and ``scaled`` patterns, their own terms
+    in the same order (``preload_terms``, ``scaled_terms``) and, per body, the nodal load
+    vector of the preload (``f0``) and of the scaled patterns per unit λ (``df``), scales
+    applied."""
+
+    preload: tuple[LoadPattern, ...]
+    scaled: tuple[LoadPattern, ...]
+    preload_terms: tuple[PatternTerms, ...]
+    scaled_terms: tuple[PatternTerms, ...]
+    f0: dict[str, np.ndarray]
+    df: dict[str, np.ndarray]
+
+    @property
+    def terms(self) -> dict[str, PatternTerms]:
+        """The scaled patterns' terms by name (unnamed ones ``pattern0``, ``pattern1``, …)."""
+        return {p.name or f"pattern{j}": t
+                for j, (p, t) in enumerate(zip(self.scaled, self.scaled_terms, strict=True))}
+
+    def external(self, body: str, load: float) -> np.ndarray:
+        """The nodal load vector ``F₀ + λ ΔF`` of body ``body`` at load factor ``load``."""
+        return self.f0[body] + load * self.df[body]
+
+
+@dataclass(frozen=True, eq=False)
+class Built:
+    """A :class:`~lcpfric.ContactProblem` with the model and the loading it was built
+    from (:meth:`ContactModel.build`)."""
+
+    model: ContactModel
+    problem: ContactProblem
+    loading: Loading
+
+    def recover(self, state, load: float | None = None) -> fields.Fields:
+        """The fields of every body at ``state`` (:meth:`ContactModel.recover`)."""
+        return self.model.recover(state, self.loading, load)
+
+    def export_vtu(self, result: fields.Fields, prefix: str) -> list[str]:
+        """One VTU file per body (:func:`lcpfric.fem.fields.export_vtu`)."""
+        return fields.export_vtu(self.model, result, prefix)
+
+
+def _as_patterns(p) -> tuple[LoadPattern, ...]:
     if p is None:
-        return []
+        return ()
     if isinstance(p, LoadPattern):
-        return [p]
-    p = list(p)
+        return (p,)
+    p = tuple(p)
     if all(isinstance(x, LoadPattern) for x in p):
         return p
-    return [LoadPattern(p)]
+    return (LoadPattern(p),)
 
 
 class ContactModel:
@@ -91,22 +150,20 @@ class ContactModel:
         self.m = m
 
     def _jacobian(self, name: str) -> np.ndarray:
-        """``J^k``: forces on body ``name``'s contact dofs per unit ``Λ = (P, S_T)``."""
+        """``J^k = [J_n, J_t]``: forces on body ``name``'s contact dofs (rows of its ``B``)
+        per unit ``P`` (columns ``0 … k−1``) and ``S_T`` (columns ``k …``) of each pair."""
         c = self.condensed[name]
-        pos = {int(n): j for j, n in enumerate(c.nodes)}
-        J = np.zeros((2 * c.nodes.size, 2 * self.k))
+        J_n, J_t = np.zeros((c.B.shape[0], self.k)), np.zeros((c.B.shape[0], self.k))
         s = 0
         for r in self.regions:
-            for side, nodes, sign in (("c", r.a, 1.0), ("t", r.b, -1.0)):
-                owner = r.pair.contactor if side == "c" else r.pair.target
-                if owner != name:
-                    continue
-                for i, nd in enumerate(nodes):
-                    row = 2 * pos[int(nd)]
-                    J[row:row + 2, s + i] = -sign * r.n[i]
-                    J[row:row + 2, self.k + s + i] = sign * r.t[i]
+            cols = s + np.arange(r.a.size)[:, None]
+            for owner, nodes, sign in ((r.pair.contactor, r.a, 1.0), (r.pair.target, r.b, -1.0)):
+                if owner == name:
+                    rows = c.rows(nodes)
+                    J_n[rows, cols] = -sign * r.n
+                    J_t[rows, cols] = sign * r.t
             s += r.a.size
-        return J
+        return np.hstack([J_n, J_t])
 
     # ------------------------------------------------------------------ assembly
     @property
@@ -117,56 +174,90 @@ class ContactModel:
     def mu(self) -> np.ndarray:
         return np.concatenate([np.full(r.a.size, r.pair.mu) for r in self.regions])
 
+    @property
+    def region_names(self) -> list[str]:
+        """Each region's ``ContactPair.name`` (``region0``, ``region1``, … when unnamed)."""
+        return [r.pair.name or f"region{i}" for i, r in enumerate(self.regions)]
+
     def flexibility(self) -> np.ndarray:
-        """``B = Σ J^kᵀ B^k J^k`` (2k × 2k)."""
+        """``B = Σ J^kᵀ B^k J^k`` (on ``Λ = (P, S_T)``)."""
         B = sum(J.T @ self.condensed[nm].B @ J for nm, J in self.J.items())
         return 0.5 * (B + B.T)
 
     def rigid_maps(self) -> np.ndarray:
-        """``A = −[J^kᵀ α^k_c]`` (2k × m)."""
-        A = np.zeros((2 * self.k, self.m))
-        for nm, sl in self.rigid_slices.items():
-            A[:, sl] = -self.J[nm].T @ self.condensed[nm].alpha_c
-        return A
+        """``A = −[J^kᵀ α^k_c]`` (rows ``Λ``, one column block per body with rigid
+        unknowns)."""
+        blocks = [-self.J[nm].T @ self.condensed[nm].alpha_c for nm in self.rigid_slices]
+        if blocks:
+            return np.hstack(blocks)
+        return np.zeros((next(iter(self.J.values())).shape[1], 0))
 
     def load_vectors(self, pattern: LoadPattern) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Per body, the nodal load vector and carrier forces of ``pattern`` (scale 1)."""
-        return {nm: b.load_vector(pattern.loads) for nm, b in self.bodies.items()}
-
-    def load_terms(self, pattern: LoadPattern) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(F_n, F_t, HF)`` of ``pattern`` at scale 1: ``Σ J^kᵀ T^k F_ext`` and
-        ``HF_k = −(α^kᵀ F_ext + g^k)``."""
         names = {ld.body for ld in pattern.loads}
         unknown = names - set(self.bodies)
         if unknown:
             raise InputError(f"LoadPattern {pattern.name!r}: unknown bodies {sorted(unknown)}")
-        rel, HF = np.zeros(2 * self.k), np.zeros(self.m)
-        for nm, (f, g) in self.load_vectors(pattern).items():
-            if nm in self.condensed:
-                rel += self.J[nm].T @ self.condensed[nm].response(f)
-            if nm in self.rigid_slices:
-                HF[self.rigid_slices[nm]] = -self.condensed[nm].generalized(f, g)
-        return rel[:self.k], rel[self.k:], HF
+        return {nm: b.load_vector(pattern.loads) for nm, b in self.bodies.items()}
+
+    def _terms(self, vectors: dict, scale: float) -> PatternTerms:
+        rel = sum(J.T @ self.condensed[nm].response(vectors[nm][0]) for nm, J in self.J.items())
+        HF = np.zeros(self.m)
+        for nm, sl in self.rigid_slices.items():
+            HF[sl] = -self.condensed[nm].generalized(*vectors[nm])
+        return PatternTerms(F_n=rel[:self.k], F_t=rel[self.k:], HF=HF, scale=scale)
+
+    def _combined(self, terms) -> list[np.ndarray]:
+        """``Σ scale · (F_n, F_t, HF)`` over ``terms`` (zero when there are none)."""
+        zero = dict(F_n=np.zeros(self.k), F_t=np.zeros(self.k), HF=np.zeros(self.m))
+        return [sum((t.scale * getattr(t, f) for t in terms), z) for f, z in zero.items()]
+
+    def load_terms(self, pattern: LoadPattern) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(F_n, F_t, HF)`` of ``pattern`` at scale 1 (:class:`PatternTerms`)."""
+        t = self._terms(self.load_vectors(pattern), pattern.scale)
+        return t.F_n, t.F_t, t.HF
+
+    def loading(self, preload=None, scaled=None) -> Loading:
+        """The :class:`Loading` of the fixed ``preload`` and the ``scaled`` patterns (each a
+        :class:`LoadPattern`, a sequence of them or a sequence of loads)."""
+        pre, scl = _as_patterns(preload), _as_patterns(scaled)
+        f0 = {nm: np.zeros(b.ndof) for nm, b in self.bodies.items()}
+        df = {nm: np.zeros(b.ndof) for nm, b in self.bodies.items()}
+
+        def own(group, total):  # each pattern's terms; its nodal loads added to ``total``
+            out = []
+            for p in group:
+                vectors = self.load_vectors(p)
+                for nm, (f, _) in vectors.items():
+                    total[nm] += p.scale * f
+                out.append(self._terms(vectors, p.scale))
+            return out
+
+        pre_terms, scl_terms = own(pre, f0), own(scl, df)
+        return Loading(preload=pre, scaled=scl, preload_terms=tuple(pre_terms),
+                       scaled_terms=tuple(scl_terms), f0=f0, df=df)
+
+    def build(self, preload=None, scaled=None, *, name: str = "") -> Built:
+        """The :class:`~lcpfric.ContactProblem` of the fixed ``preload`` and the scaled
+        patterns combined into one load direction (module docstring), with its
+        :class:`Loading` and this model."""
+        loading = self.loading(preload, scaled)
+        B, A, k = self.flexibility(), self.rigid_maps(), self.k
+        F_n, F_t, HF = self._combined(loading.preload_terms)
+        dF_n, dF_t, dHF = self._combined(loading.scaled_terms)
+        rigid = dict(A_n=A[:k], A_t=A[k:], HF=HF, dHF=dHF) if self.m else {}
+        problem = ContactProblem(
+            B_nn=B[:k, :k], B_nt=B[:k, k:], B_tn=B[k:, :k], B_tt=B[k:, k:], mu=self.mu,
+            beta=self.beta, F_n=F_n, F_t=F_t, dF_n=dF_n, dF_t=dF_t, name=name, **rigid)
+        return Built(model=self, problem=problem, loading=loading)
 
     def problem(self, preload=None, scaled=None, *, name: str = "") -> ContactProblem:
-        """The :class:`~lcpfric.ContactProblem` with the fixed ``preload`` and the scaled
-        patterns combined into one load direction (see the module docstring)."""
-        k, B, A = self.k, self.flexibility(), self.rigid_maps()
-        pre, scl = _as_patterns(preload), _as_patterns(scaled)
-        terms = {}
-        F_n, F_t, HF = np.zeros(k), np.zeros(k), np.zeros(self.m)
-        for p in pre:
-            fn, ft, hf = self.load_terms(p)
-            F_n, F_t, HF = F_n + p.scale * fn, F_t + p.scale * ft, HF + p.scale * hf
-        dF_n, dF_t, dHF = np.zeros(k), np.zeros(k), np.zeros(self.m)
-        for j, p in enumerate(scl):
-            fn, ft, hf = self.load_terms(p)
-            terms[p.name or f"pattern{j}"] = dict(dF_n=fn, dF_t=ft, dHF=hf, scale=p.scale)
-            dF_n, dF_t, dHF = dF_n + p.scale * fn, dF_t + p.scale * ft, dHF + p.scale * hf
-        rigid = dict(A_n=A[:k], A_t=A[k:], HF=HF, dHF=dHF) if self.m else {}
-        return ContactProblem(
-            B_nn=B[:k, :k], B_nt=B[:k, k:], B_tn=B[k:, :k], B_tt=B[k:, k:], mu=self.mu,
-            beta=self.beta, F_n=F_n, F_t=F_t, dF_n=dF_n, dF_t=dF_t, name=name,
-            meta=dict(model=self, preload=pre, scaled=scl, patterns=terms,
-                      regions=[r.pair.name or f"region{i}" for i, r in enumerate(self.regions)]),
-            **rigid)
+        """The :class:`~lcpfric.ContactProblem` of :meth:`build` alone."""
+        return self.build(preload, scaled, name=name).problem
+
+    # ------------------------------------------------------------------ recovery
+    def recover(self, state, loading: Loading, load: float | None = None) -> fields.Fields:
+        """The fields of every body at ``state`` (a :class:`~lcpfric.ContactState`) under
+        ``loading`` (:meth:`loading`, or :attr:`Built.loading`); ``load`` defaults to
+        ``state.load`` (:func:`lcpfric.fem.fields.recover`)."""
+        return fields.recover(self, state, loading, load)

@@ -79,7 +79,9 @@ class LayerScene:
     """The problem, its load history, the first increment and what describes the model.
 
     ``x`` is the contact nodes' position in units of ``a`` (the pair order of ``problem``),
-    ``measure`` their tributary length (traction = force / measure).
+    ``measure`` their tributary length (traction = force / measure); ``built`` is the FE
+    model and loading the problem came from (``built.recover(state)``: the displacement and
+    stress fields of a state, :mod:`lcpfric.fem.fields`).
     """
 
     problem: ContactProblem
@@ -92,6 +94,7 @@ class LayerScene:
     measure: np.ndarray
     quads: tuple[int, int]
     params: dict
+    built: fem.Built
 
 
 def _outer_growth(length: float, h: float, n: int) -> float:
@@ -172,14 +175,14 @@ def layer(*, refine: int = 1, lambda1: float = LAMBDA1, mu: float = 0.5, E: floa
     tops = lay.boundary_nodes("top")
     load_node = int(tops[np.argmin(np.abs(m_layer.p[0, tops]))])
     Q = fem.LoadPattern([fem.NodalForce("layer", (load_node,), (P0 * a, 0.0))], name="Q")
-    problem = model.problem(preload=preload, scaled=Q, name=name)
+    built = model.build(preload=preload, scaled=Q, name=name)
     region = model.regions[0]
     return LayerScene(
-        problem=problem, history=LoadHistory([0.0, lambda1, -lambda1, lambda1]),
+        problem=built.problem, history=LoadHistory([0.0, lambda1, -lambda1, lambda1]),
         first_increment=0.01 * lambda1, a=a, P0=P0, mu=mu, x=region.x[:, 0] / a,
         measure=region.measure, quads=(m_layer.t.shape[1], m_half.t.shape[1]),
         params=dict(refine=int(refine), lambda1=lambda1, mu=mu, E=E, nu=nu, a=a, P0=P0,
-                    half_length=half_length, block=block))
+                    half_length=half_length, block=block), built=built)
 
 
 # ----------------------------------------------------------------------------- results
