@@ -189,12 +189,26 @@ FAILS = {
     "clarabel": "Tresca fixed point stalls at A with forces 3.6e-4 off (measure 6.4e-7)",
     "cvxpy": "the same QPs as clarabel: stalls at A (measure 6.4e-7)",
 }
+# Backends that give up (SolveFailed) at the preload λ = 0 or not depending on round-off
+# alone. Measured on the scene built with E·(1 + j·1e-13), j = 0 … 5 (changes of the data
+# far below the FE round-off): osqp and qpsolvers:osqp fail for j = 2, 3, 4 and
+# qpsolvers:highs for j = 0, 1, 4; with the earlier hand-written forms and 3 × 3 quadrature
+# (the same problem up to round-off) highs failed for j = 1, 2, 4, 5 and osqp for j = 3.
+# When they finish, their events must still match Lemke's (non-strict: a pass shows).
+FRAGILE = {
+    "osqp": "gives up at λ = 0 for some round-off-level changes of the data",
+    "qpsolvers:osqp": "gives up at λ = 0 for some round-off-level changes of the data",
+    "qpsolvers:highs": "inner QP not found at λ = 0 for some round-off-level changes",
+}
 
 
 def test_qp_backends_reproduce_lemkes_events(paper, qp_backend, request):
     if qp_backend in FAILS:
         request.applymarker(pytest.mark.xfail(strict=True, raises=lcpfric.SolveFailed,
                                               reason=FAILS[qp_backend]))
+    if qp_backend in FRAGILE:
+        request.applymarker(pytest.mark.xfail(strict=False, raises=lcpfric.SolveFailed,
+                                              reason=FRAGILE[qp_backend]))
     sc, ref = paper
     # the slowest backend took 10 s (cvxpy, to fail) on a busy 2-core machine: 30 s is 3×
     with warnings.catch_warnings(), time_limit(30):

@@ -108,11 +108,16 @@ class Law:
 @dataclass(frozen=True)
 class PlaneStrain(Law):
     """Plane strain per unit thickness: ``σ = λ tr(ε) I + 2μ ε`` on the in-plane strain,
-    ``σ_zz = λ tr(ε) = ν (σ_xx + σ_yy)``."""
+    ``σ_zz = λ tr(ε) = ν (σ_xx + σ_yy)``.
+
+    Quadrature: 2 × 2 Gauss points (``intorder = 2``), which integrate the Q1 stiffness
+    exactly on parallelograms (its integrand has degree 2 in each reference coordinate
+    there) and is the usual full integration of a bilinear quadrilateral otherwise."""
 
     name: ClassVar[str] = "plane_strain"
     modes: ClassVar[tuple[str, ...]] = ("x", "y", "rz")
     components: ClassVar[tuple[str, ...]] = ("xx", "yy", "xy", "zz")
+    intorder: ClassVar[int] = 2
 
     def weight(self, x):
         return 1.0
