@@ -36,7 +36,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from skfem import Functional, LinearForm
+from skfem import Functional, LinearForm, asm
 from skfem.helpers import dot
 
 from ..errors import InputError, ModelError
@@ -64,7 +64,8 @@ class ContactPair:
 class PairGeometry:
     """The matched nodes of one region: contactor nodes ``a``, target nodes ``b``, normal
     ``n`` and tangent ``t`` per pair, initial gap ``beta``, contactor positions ``x`` and the
-    tributary ``measure`` of each contactor node (length; axisymmetric: ring area)."""
+    tributary ``measure`` of each contactor node, ``∫ φ dΓ`` over the contact face (the
+    law's ``ring`` form: half the adjacent facets' length; axisymmetric ``∫ 2πr φ ds``)."""
 
     pair: ContactPair
     a: np.ndarray
@@ -88,10 +89,9 @@ _length = Functional(lambda w: 1.0 + 0.0 * w.x[0])  # per facet, with ``elementa
 def _outward(body: Body, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The nodes of boundary ``name``, their unit outward normals ``(n, 2)`` (the
     length-weighted mean of the adjacent facets' normals) and the facet lengths."""
-    nodes = body.boundary_nodes(name)
-    n = body.boundary_integral(_normal, name)[nodes]
-    lengths = _length.elemental(body.facet_basis(name))
-    return nodes, n / np.linalg.norm(n, axis=1)[:, None], lengths
+    nodes, fb = body.boundary_nodes(name), body.facet_basis(name)
+    n = asm(_normal, fb)[body.dofs[nodes]]
+    return nodes, n / np.linalg.norm(n, axis=1)[:, None], _length.elemental(fb)
 
 
 def pair_nodes(body1: Body, body2: Body, pair: ContactPair) -> PairGeometry:
