@@ -9,6 +9,11 @@ Measured on 2 cores (OpenBLAS limited to one thread, ``OPENBLAS_NUM_THREADS=1``)
 minimum-degree ordering 0.2 s and the dense 800 × 800 inverse 0.07 s; assembly 0.6–1.4 s.
 With OpenBLAS's default threads on a busy 2-core machine the dense inverse alone can take
 2 s (thread oversubscription), so pin the threads when measuring.
+
+The plane-strain stiffness is skfem's ``linear_elasticity`` on 2 × 2 Gauss points
+(``PlaneStrain.intorder``). Against the earlier hand-written form on 3 × 3 points, run
+alternately on the same busy machine (load 5 on 2 cores): assembly median 0.45–0.50 s
+against 0.76–0.85 s, condensation 1.05–1.21 s against 1.19–1.29 s.
 """
 
 import numpy as np
