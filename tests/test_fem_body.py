@@ -4,7 +4,17 @@ import numpy as np
 import pytest
 
 from lcpfric.errors import InputError, ModelError
-from lcpfric.fem import Body, Pressure, Support, Traction, block, condense, graded
+from lcpfric.fem import (
+    Axisymmetric,
+    Body,
+    PlaneStrain,
+    Pressure,
+    Support,
+    Traction,
+    block,
+    condense,
+    graded,
+)
 from lcpfric.fem.fields import element_stress
 
 E, NU = 210.0, 0.3
@@ -156,6 +166,20 @@ def test_rigid_unknowns_get_a_determinate_restraint():
     assert np.linalg.matrix_rank(body.rigid_field(("x", "y", "rz"))[D]) == 3
     assert not set(body.node_dofs([0, 1]).ravel()) & set(D.tolist())  # contact nodes avoided
     assert np.allclose(body.K @ alpha, 0, atol=1e-12 * abs(body.K).max())  # rigid: no strain
+
+
+def test_the_law_is_chosen_once_from_kind():
+    """Far from the axis a ring is a plane-strain slab times its circumference: with the
+    mesh at r ∈ [R, R + 1], K_axi / (2πR) − K_plane is O(1/R) (the weight r/R − 1 and the
+    hoop terms), measured 0.667/R for R = 1e2 … 1e4."""
+    for R in (1e2, 1e3):
+        m = block(np.linspace(R, R + 1, 4), np.linspace(0, 1, 4))
+        plane, axi = Body("p", m, E, NU), Body("a", m, E, NU, kind="axisymmetric")
+        assert type(plane.law) is PlaneStrain and type(axi.law) is Axisymmetric
+        diff = abs(axi.K / (2 * np.pi * R) - plane.K).max() / abs(plane.K).max()
+        assert 0.5 / R < diff < 1.0 / R, R
+    lame = (E * NU / ((1 + NU) * (1 - 2 * NU)), E / (2 + 2 * NU))
+    assert plane.law.lame == pytest.approx(lame, rel=1e-15)
 
 
 def test_bad_input():
