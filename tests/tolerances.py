@@ -30,6 +30,9 @@ class Tol:
         regression), not merely fail clearly.
     known_failures : measured failures of the backend on a named check (``"layer"``: Example
         1's path), each with its reason; the test marks them strict xfail.
+    fragile : checks on which the backend gives up (a SolveFailed, never a wrong answer) or
+        not depending on round-off-level changes of the data; the test marks them non-strict
+        xfail, so that when the backend finishes its answer is still checked.
     accuracy : the ``accuracy=`` option the tests use with the backend (set by
         :func:`tol_of`); :meth:`options` gives the keyword options.
     """
@@ -40,6 +43,7 @@ class Tol:
     dlambda: float = 1e-6
     must_solve: bool = False
     known_failures: dict[str, str] = field(default_factory=dict)
+    fragile: dict[str, str] = field(default_factory=dict)
     accuracy: str | None = None
 
     def options(self, **extra) -> dict:
@@ -77,6 +81,15 @@ class Tol:
 #
 # known_failures["layer"]. Measured failures on Example 1 (the backends', not the scene's),
 # each a SolveFailed, not a wrong answer. OSQP, ProxQP and HiGHS pass, their points polished.
+#
+# fragile["layer"]. Backends that give up (SolveFailed) at the preload λ = 0 of Example 1 or
+# not depending on round-off alone. Measured on the scene built with E·(1 + j·1e-13),
+# j = 0 … 5 (changes of the data far below the FE round-off; B's condition number is ~2e6):
+# osqp and qpsolvers:osqp fail for j = 2, 3, 4 and qpsolvers:highs for j = 0, 1, 4 with the
+# FE layer on scikit-fem's own forms (2 × 2 Gauss points); with the earlier hand-written
+# forms and 3 × 3 points (the same problem up to round-off) highs failed for j = 1, 2, 4, 5
+# and osqp for j = 3.
+_ROUNDOFF_GIVES_UP = "gives up at λ = 0 for some round-off-level changes of the data"
 _CLARABEL_STALL = (
     # Native Clarabel (and cvxpy, which hands the same QPs to it) stall at A (λ = 2.353) with
     # the slip zone's end nodes 14-17 off the cone's edge: forces 3.6e-4 from Lemke's, a
@@ -89,7 +102,8 @@ TOLERANCES: dict[tuple[str, str | None], Tol] = {
     ("lemke", None): Tol(1e-10, 1e-7, must_solve=True),
     # ADMM with eps floored at 1e-9 plus OSQP's polishing and the LCP basis polish: the
     # measured residuals are 1e-12 … 1e-17; 1e-9 leaves room for an unpolished stop
-    ("osqp", "high"): Tol(1e-9, 1e-6, units=1e-8, must_solve=True),
+    ("osqp", "high"): Tol(1e-9, 1e-6, units=1e-8, must_solve=True,
+                          fragile={"layer": _ROUNDOFF_GIVES_UP}),
     # interior point at eps 1e-10: iterates stay O(√gap) inside at degenerate (grazing)
     # nodes, so the fixed point needs the basis polish to get below ~1e-7
     ("clarabel", "high"): Tol(1e-8, 1e-5, units=1e-9, must_solve=True,
@@ -100,14 +114,16 @@ TOLERANCES: dict[tuple[str, str | None], Tol] = {
     ("cvxpy", "high"): Tol(1e-8, 1e-5, units=1e-9, must_solve=True, known_failures={
         "layer": "the same QPs as clarabel: stalls at A (measure 6.4e-7)"}),
     # the generic path rebuilds the solver each call; tolerances as for the native backends
-    ("qpsolvers:osqp", "high"): Tol(1e-9, 1e-6, units=1e-8),
+    ("qpsolvers:osqp", "high"): Tol(1e-9, 1e-6, units=1e-8,
+                                    fragile={"layer": _ROUNDOFF_GIVES_UP}),
     # through qpsolvers (a new Clarabel solver per QP, no warm start) the Tresca fixed point
     # does not converge at a segment end of Example 1
     ("qpsolvers:clarabel", "high"): Tol(1e-8, 1e-5, units=1e-9, known_failures={
         "layer": "Tresca fixed point: no convergence at a segment end"}),
     ("qpsolvers:proxqp", "high"): Tol(1e-9, 1e-6, units=1e-10),
     # HiGHS' QP solver stops at feasibility tolerances ≥ 1e-10: measured stalls at 3e-8
-    ("qpsolvers:highs", "high"): Tol(1e-7, 1e-4, units=1e-9),
+    ("qpsolvers:highs", "high"): Tol(1e-7, 1e-4, units=1e-9,
+                                     fragile={"layer": _ROUNDOFF_GIVES_UP}),
     # SCS (conic ADMM, eps floored at 1e-9): measured residuals 1e-9 … 1e-16. It stops at a
     # coarser residual on Example 1; dlambda 1e-2 still keeps the order of the closest
     # events (0.03 apart there)
