@@ -24,8 +24,8 @@ Whatever follows the data is a free-text comment; it is kept in :attr:`SiconosDa
 (and in ``ContactProblem.meta["comment"]``).
 
     >>> import lcpfric.io as sio
-    >>> lcp = sio.read_siconos(sio.data_dir() / "lcp" / "lcp_deudeu.dat")  # doctest: +SKIP
-    >>> lcp.M.tolist(), lcp.r.tolist()                                      # doctest: +SKIP
+    >>> lcp = sio.read_siconos(sio.data_dir() / "lcp" / "lcp_deudeu.dat")
+    >>> lcp.M.tolist(), lcp.r.tolist()
     ([[2.0, 1.0], [1.0, 2.0]], [-5.0, -6.0])
 """
 
@@ -51,12 +51,12 @@ _TRIPLET, _CSC = 1, 2  # NumericsSparseOrigin: NSM_UNKNOWN, NSM_TRIPLET, NSM_CSC
 
 
 def data_dir() -> Path:
-    """The folder of Siconos test problems: ``$LCPFRIC_SICONOS_DATA``, else
-    ``shared/data/siconos`` beside the repository holding this package (it may not exist)."""
+    """The folder of Siconos test problems: ``$LCPFRIC_SICONOS_DATA``, else the copy in the
+    repository holding this package, ``tests/data/siconos`` (absent from an installed wheel)."""
     env = os.environ.get(ENV_VAR)
     if env:
         return Path(env).expanduser().resolve()
-    return (Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "siconos").resolve()
+    return Path(__file__).resolve().parents[1] / "tests" / "data" / "siconos"
 
 
 @dataclass(frozen=True, eq=False)

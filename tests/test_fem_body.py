@@ -4,7 +4,17 @@ import numpy as np
 import pytest
 
 from lcpfric.errors import InputError, ModelError
-from lcpfric.fem import Body, Pressure, Support, Traction, block, condense, graded
+from lcpfric.fem import (
+    Axisymmetric,
+    Body,
+    PlaneStrain,
+    Pressure,
+    Support,
+    Traction,
+    block,
+    condense,
+    graded,
+)
 from lcpfric.fem.fields import element_stress
 
 E, NU = 210.0, 0.3
@@ -13,18 +23,18 @@ E, NU = 210.0, 0.3
 def _distorted(x, y, seed=0, amount=0.25):
     """A tensor block whose interior nodes are moved at random (boundary kept straight)."""
     m = block(x, y)
-    p = m.p.copy()
     h = min(np.diff(x).min(), np.diff(y).min())
-    inner = np.setdiff1d(np.arange(p.shape[1]), m.boundary_nodes())
-    p[:, inner] += amount * h * np.random.default_rng(seed).uniform(-1, 1, (2, inner.size))
-    return type(m)(p, m.t, _boundaries=m.boundaries)
+    inner = np.setdiff1d(np.arange(m.p.shape[1]), m.boundary_nodes())
+    move = np.zeros_like(m.p)
+    move[:, inner] = amount * h * np.random.default_rng(seed).uniform(-1, 1, (2, inner.size))
+    return m.morphed(lambda p: p[0] + move[0], lambda p: p[1] + move[1])
 
 
 def _solve(body, loads):
     """The body's own restrained solve (no contact nodes condensed)."""
     f, _ = body.load_vector(loads)
     u = condense(body, []).displacement(f, np.zeros(0), np.zeros(len(body.rigid)))
-    return u, np.column_stack([u[body.basis.nodal_dofs[0]], u[body.basis.nodal_dofs[1]]])
+    return u, u[body.dofs]
 
 
 def test_patch_plane_strain():
@@ -109,6 +119,34 @@ def test_thick_cylinder_lame():
     assert s2 < 4e-4 and s1 / s2 > 3.0
 
 
+def _lame_plane_error(n):
+    """The same cylinder in plane strain: a quarter of the annulus (a polar grid mapped to
+    x, y; symmetry rollers on x = 0 and y = 0), n elements through the wall and 2n round
+    the quarter."""
+    a, b, p = 1.0, 2.0, 10.0
+    r = 1.0 + graded(1.0, 1.0 / n, 1.0) ** 1.5
+    polar = block(r, np.linspace(0.0, np.pi / 2, 2 * n + 1))
+    m = polar.morphed(lambda q: q[0] * np.cos(q[1]), lambda q: q[0] * np.sin(q[1]))
+    body = Body("quarter", m, E, NU, supports=[Support("bottom", "y"), Support("top", "x")])
+    u, U = _solve(body, [Pressure("quarter", "left", p)])
+    rr = np.hypot(m.p[0], m.p[1])
+    ur = (U[:, 0] * m.p[0] + U[:, 1] * m.p[1]) / rr
+    k = p * a**2 / (b**2 - a**2)
+    exact = (1 + NU) * k / E * ((1 - 2 * NU) * rr + b**2 / rr)
+    return np.abs(ur - exact).max() / exact.max()
+
+
+def test_thick_cylinder_lame_plane_strain():
+    """Plane strain and the axisymmetric law (its z fixed) against the same closed form."""
+    e1, e2 = _lame_plane_error(16), _lame_plane_error(32)
+    print(f"Lamé, plane strain: u error {e1:.2e} → {e2:.2e}")
+    # O(h²) from Q1 and from the chords that replace the circular faces: halving h must
+    # divide the nodal error by ≈ 4; measured 1.7e-4 at 32 elements through the wall (the
+    # axisymmetric law's 1.3e-4 above, which has straight faces), 3e-4 bounds it
+    assert 3.0 < e1 / e2 < 5.0
+    assert e2 < 3e-4
+
+
 def test_free_body_names_the_motion():
     body = Body("loose", block(np.linspace(0, 1, 3), np.linspace(0, 1, 3)), E, NU,
                 supports=[Support("bottom", "y")])
@@ -128,6 +166,20 @@ def test_rigid_unknowns_get_a_determinate_restraint():
     assert np.linalg.matrix_rank(body.rigid_field(("x", "y", "rz"))[D]) == 3
     assert not set(body.node_dofs([0, 1]).ravel()) & set(D.tolist())  # contact nodes avoided
     assert np.allclose(body.K @ alpha, 0, atol=1e-12 * abs(body.K).max())  # rigid: no strain
+
+
+def test_the_law_is_chosen_once_from_kind():
+    """Far from the axis a ring is a plane-strain slab times its circumference: with the
+    mesh at r ∈ [R, R + 1], K_axi / (2πR) − K_plane is O(1/R) (the weight r/R − 1 and the
+    hoop terms), measured 0.667/R for R = 1e2 … 1e4."""
+    for R in (1e2, 1e3):
+        m = block(np.linspace(R, R + 1, 4), np.linspace(0, 1, 4))
+        plane, axi = Body("p", m, E, NU), Body("a", m, E, NU, kind="axisymmetric")
+        assert type(plane.law) is PlaneStrain and type(axi.law) is Axisymmetric
+        diff = abs(axi.K / (2 * np.pi * R) - plane.K).max() / abs(plane.K).max()
+        assert 0.5 / R < diff < 1.0 / R, R
+    lame = (E * NU / ((1 + NU) * (1 - 2 * NU)), E / (2 + 2 * NU))
+    assert plane.law.lame == pytest.approx(lame, rel=1e-15)
 
 
 def test_bad_input():

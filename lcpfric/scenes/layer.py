@@ -56,9 +56,9 @@ from scipy.optimize import brentq
 
 from .. import fem
 from ..errors import InputError
-from ..loads import LoadHistory
+from ..layout import NodeStatus
 from ..problem import ContactProblem
-from ..sensitivity import NodeStatus
+from ..stepping import LoadHistory
 
 __all__ = ["LayerScene", "LayerResult", "layer", "run", "summarize", "reload_threshold",
            "LAMBDA1", "PAPER", "COMNINOU_BARBER"]
@@ -79,7 +79,9 @@ class LayerScene:
     """The problem, its load history, the first increment and what describes the model.
 
     ``x`` is the contact nodes' position in units of ``a`` (the pair order of ``problem``),
-    ``measure`` their tributary length (traction = force / measure).
+    ``measure`` their tributary length (traction = force / measure); ``built`` is the FE
+    model and loading the problem came from (``built.recover(state)``: the displacement and
+    stress fields of a state, :mod:`lcpfric.fem.fields`).
     """
 
     problem: ContactProblem
@@ -92,6 +94,7 @@ class LayerScene:
     measure: np.ndarray
     quads: tuple[int, int]
     params: dict
+    built: fem.Built
 
 
 def _outer_growth(length: float, h: float, n: int) -> float:
@@ -172,14 +175,14 @@ def layer(*, refine: int = 1, lambda1: float = LAMBDA1, mu: float = 0.5, E: floa
     tops = lay.boundary_nodes("top")
     load_node = int(tops[np.argmin(np.abs(m_layer.p[0, tops]))])
     Q = fem.LoadPattern([fem.NodalForce("layer", (load_node,), (P0 * a, 0.0))], name="Q")
-    problem = model.problem(preload=preload, scaled=Q, name=name)
+    built = model.build(preload=preload, scaled=Q, name=name)
     region = model.regions[0]
     return LayerScene(
-        problem=problem, history=LoadHistory([0.0, lambda1, -lambda1, lambda1]),
+        problem=built.problem, history=LoadHistory([0.0, lambda1, -lambda1, lambda1]),
         first_increment=0.01 * lambda1, a=a, P0=P0, mu=mu, x=region.x[:, 0] / a,
         measure=region.measure, quads=(m_layer.t.shape[1], m_half.t.shape[1]),
         params=dict(refine=int(refine), lambda1=lambda1, mu=mu, E=E, nu=nu, a=a, P0=P0,
-                    half_length=half_length, block=block))
+                    half_length=half_length, block=block), built=built)
 
 
 # ----------------------------------------------------------------------------- results
@@ -232,7 +235,7 @@ def _zone(x: np.ndarray, path, seg: int) -> tuple[float, float] | None:
 
 
 def summarize(scene: LayerScene, path) -> LayerResult:
-    """The paper's quantities of ``path`` (a :func:`~lcpfric.stepper.follow` of ``scene``)."""
+    """The paper's quantities of ``path`` (a :func:`~lcpfric.stepping.follow` of ``scene``)."""
     n = len(path.history.segments)
     return LayerResult(
         scene=scene, path=path, first_slip=_onset(path, 0), back_slip=_onset(path, 1),
@@ -253,7 +256,7 @@ def _one_blas_thread():
 def run(scene: LayerScene, backend="lemke", *, lambda1: float | None = None, tol=1e-10,
         **native) -> LayerResult:
     """Follow the scene's history (or the same history with amplitude ``lambda1``)."""
-    from ..stepper import follow
+    from ..stepping import follow
 
     hist, h0 = scene.history, scene.first_increment
     if lambda1 is not None:
