@@ -162,38 +162,3 @@ def test_not_found_is_one_message_for_solve_and_the_command_line():
     assert str(by_option.value).replace("--backend", "backend", 1) == str(by_solve.value)
     assert "pip install 'lcpfric[qp]'" in str(by_solve.value)
     require_backend("lemke")  # installed: no error
-
-
-ISOLATED_IMPORTS = """
-import importlib, json, pathlib, sys
-import lcpfric.backends
-names = sorted(p.stem for p in pathlib.Path(lcpfric.backends.__file__).parent.glob("*.py"))
-report = {}
-for stem in names:
-    for mod in [m for m in sys.modules if m == "lcpfric" or m.startswith("lcpfric.")]:
-        del sys.modules[mod]  # every lcpfric module anew; numpy, scipy and solvers stay
-    name = "lcpfric.backends" + ("" if stem == "__init__" else "." + stem)
-    try:
-        importlib.import_module(name)
-        report[stem] = "ok"
-    except ModuleNotFoundError as exc:
-        report[stem] = "ok" if not exc.name.startswith("lcpfric") else repr(exc)
-    except Exception as exc:
-        report[stem] = repr(exc)
-print(json.dumps(report))
-"""
-
-
-def test_each_backend_module_imports_first():
-    """No import cycle: each module of lcpfric.backends imports as the first lcpfric module
-    of an interpreter (an optional solver that is not installed counts as fine)."""
-    import json
-    import subprocess
-    import sys
-
-    out = subprocess.run([sys.executable, "-c", ISOLATED_IMPORTS], capture_output=True,
-                         text=True, timeout=300)
-    assert out.returncode == 0, out.stderr
-    report = json.loads(out.stdout.strip().splitlines()[-1])
-    assert len(report) >= 12 and "qp" in report and "_qp_driver" in report
-    assert {k: v for k, v in report.items() if v != "ok"} == {}

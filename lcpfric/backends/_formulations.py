@@ -192,7 +192,7 @@ class Tresca(_Contact):
     def qp(self) -> QP:
         k, g = self.k, self.bound
         return QP(H=self.Bs, g=self.rFs.copy(), A=self.Aeqs, b=self.bs.copy(),
-                  C=np.zeros((0, 2 * k)), l=np.zeros(0), u=np.zeros(0),
+                  C=np.zeros((0, self.rFs.size)), l=np.zeros(0), u=np.zeros(0),
                   lb=np.concatenate([np.zeros(k), -g]), ub=np.concatenate([np.full(k, np.inf), g]))
 
     def advance(self, x: np.ndarray, q: np.ndarray, omega: float) -> dict[str, np.ndarray]:
@@ -220,9 +220,10 @@ class Saxce(_Contact):
         I, Dm = np.eye(k), np.diag(mu)
         C = np.block([[Dm, I], [Dm, -I]])  # rows T+ = S + μP ≥ 0 and T− = μP − S ≥ 0
         lbP = np.where(mu > 0, -np.inf, 0.0)  # P ≥ 0 follows from the cone where μ > 0
-        return QP(H=self.Bs, g=self._g(), A=self.Aeqs, b=self.bs.copy(), C=C, l=np.zeros(2 * k),
-                  u=np.full(2 * k, np.inf), lb=np.concatenate([lbP, np.full(k, -np.inf)]),
-                  ub=np.full(2 * k, np.inf))
+        rows = C.shape[0]  # and as many variables F = (P, S_T)
+        return QP(H=self.Bs, g=self._g(), A=self.Aeqs, b=self.bs.copy(), C=C, l=np.zeros(rows),
+                  u=np.full(rows, np.inf), lb=np.concatenate([lbP, np.full(k, -np.inf)]),
+                  ub=np.full(rows, np.inf))
 
     def _g(self):
         return self.rFs + np.concatenate([self.s, np.zeros(self.k)])
