@@ -27,6 +27,7 @@ only for a backend whose solutions carry one to pivot from (``returns_basis``).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import importlib
 import importlib.util
@@ -78,9 +79,7 @@ class Capabilities:
     tol_floor: float | None = None
 
     def as_dict(self) -> dict[str, object]:
-        return dict(returns_basis=self.returns_basis, needs_convex=self.needs_convex,
-                    warm_start=self.warm_start, accuracy=self.accuracy,
-                    tol_floor=self.tol_floor)
+        return dataclasses.asdict(self)
 
 
 def _qp(solver: str) -> Capabilities:
