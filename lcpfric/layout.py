@@ -150,6 +150,9 @@ class Layout:
         if A.shape != (2 * k, m):
             raise InputError(f"layout: A must be {2 * k}×{m}, got {A.shape}")
         object.__setattr__(self, "A", A)
+        starts = (0, k, 2 * k, 3 * k, 3 * k + m, 3 * k + 2 * m)
+        object.__setattr__(self, "_slices", tuple(slice(starts[i], starts[i + 1])
+                                                  for i in range(5)))
 
     def __eq__(self, other) -> bool:  # the sizes and the data, compared by value
         if not isinstance(other, Layout):
@@ -178,19 +181,17 @@ class Layout:
         return self.B is not None
 
     def _block(self, b: int) -> slice:
-        k, m = self.k, self.m
-        starts = (0, k, 2 * k, 3 * k, 3 * k + m, 3 * k + 2 * m)
-        return slice(starts[b], starts[b + 1])
+        return self._slices[b]
 
     # the blocks of w, and of z at the same positions (the complementary partners)
-    P = D_n = property(lambda self: self._block(0), doc="Slice of ``P`` (w) / ``D_n`` (z).")
-    T_plus = D_T_plus = property(lambda self: self._block(1),
+    P = D_n = property(lambda self: self._slices[0], doc="Slice of ``P`` (w) / ``D_n`` (z).")
+    T_plus = D_T_plus = property(lambda self: self._slices[1],
                                  doc="Slice of ``T+`` (w) / ``D_T+`` (z).")
-    D_T_minus = T_minus = property(lambda self: self._block(2),
+    D_T_minus = T_minus = property(lambda self: self._slices[2],
                                    doc="Slice of ``D_T−`` (w) / ``T−`` (z).")
-    q_plus = V_plus = property(lambda self: self._block(3),
+    q_plus = V_plus = property(lambda self: self._slices[3],
                                doc="Slice of ``q+`` (w) / ``V+`` (z).")
-    q_minus = V_minus = property(lambda self: self._block(4),
+    q_minus = V_minus = property(lambda self: self._slices[4],
                                  doc="Slice of ``q−`` (w) / ``V−`` (z).")
 
     @property

@@ -1,6 +1,6 @@
 """The structured 2D frictional contact problem and its LCP, eq. (43)–(44).
 
-Derivation (FORMULATION.md §2–3, paper eq. (18), (25), (28)–(36)). At each of k contact pairs
+Derivation (docs/formulation.md §2–3, paper eq. (18), (25), (28)–(36)). At each of k contact pairs
 the relative displacement *increments* over a load step are
 
     D_n = β + B_nn P + B_nt S_T + F_n − A_n q          (normal gap after the step)

@@ -4,7 +4,7 @@ Each contact node carries a normal and a tangential degree of freedom (``u_n`` p
 from a rigid obstacle, ``u_t`` along it), tied to ground and to each other by linear springs
 of stiffness ``K`` (``2k × 2k``, ordered ``[u_n…, u_t…]``). The contact force ``(P, S_T)``
 and an external force ``f`` act on the nodes, so ``u = K⁻¹ (F_c + f)`` and, in the notation of
-eq. (18) and FORMULATION.md §2, ``B = K⁻¹``, ``[F_n; F_t] = B f₀`` (the preload) and
+eq. (18) and docs/formulation.md §2, ``B = K⁻¹``, ``[F_n; F_t] = B f₀`` (the preload) and
 ``[dF_n; dF_t] = B Δf`` (the load pattern per unit λ). An inclined spring couples ``u_n`` and
 ``u_t`` and so gives ``B_nt ≠ 0``: the source of the critical friction coefficient
 ``μ_c = B_nn / |B_nt|`` of a single node (above it the slip branch ``S_T = ∓μP`` has a
@@ -134,7 +134,7 @@ def block(k: int = 3, *, mu: float = 0.4, N: float = 3.0, Q: float = 0.9,
     The feet are springs from the frame (normally stiffer in the middle, tangentially
     uniform, tied by ``k_c``), so slip
     starts at the ends, as in the Cattaneo–Mindlin problem. Rigid-body maps and loads
-    (FORMULATION.md §2): ``D_n = … − q_n`` so ``A_n = [1, 0]``; ``D_T = … + q_t`` so
+    (docs/formulation.md §2): ``D_n = … − q_n`` so ``A_n = [1, 0]``; ``D_T = … + q_t`` so
     ``A_t = [0, −1]``; equilibrium ``AᵀF_c + HᵀF = 0`` gives ``HF = (−N, 0)`` and
     ``dHF = (0, −Q)`` (``ΣP = N``, ``ΣS_T = −λQ``).
     """

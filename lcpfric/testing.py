@@ -1,7 +1,7 @@
 """Random friction problems for tests and studies, and a brute-force LCP reference.
 
 :func:`random_friction_problem` builds a :class:`~lcpfric.ContactProblem` with the structure
-of a condensed elastic contact (FORMULATION.md §2): a symmetric positive definite
+of a condensed elastic contact (docs/formulation.md §2): a symmetric positive definite
 flexibility ``B`` whose entries decay with the distance between nodes, a normal–tangential
 coupling ``B_nt = B_tnᵀ`` (the Dundurs-type coupling of dissimilar materials), some nodes
 with a large initial gap (they stay open), loads that press the others together and a

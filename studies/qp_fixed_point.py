@@ -1,4 +1,4 @@
-"""Where the convex fixed points of FORMULATION.md §4 stop converging: outer iterations vs μ.
+"""Where the convex fixed points of docs/formulation.md §4 stop converging: outer iterations vs μ.
 
 Run: ``lcpfric study qp_fixed_point [--executor processes]`` (the defaults below), or
 ``python studies/qp_fixed_point.py [--backend proxqp] [--seeds 3] [--k 20]`` for another grid.

@@ -20,7 +20,7 @@ def random_problem(k=5, m=0, seed=0, mu=None):
 
 def test_matrix_is_eq_43_with_per_node_mu():
     """z = M w + r must reproduce D_n, D_T+, T−, V± computed from their definitions
-    (FORMULATION.md §1–3), at random w, with μ different at every node: a row scaling
+    (docs/formulation.md §1–3), at random w, with μ different at every node: a row scaling
     B_nt·μ in place of the column scaling would fail this."""
     k, m = 4, 2
     p = random_problem(k, m, seed=3)

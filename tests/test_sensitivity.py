@@ -1,4 +1,4 @@
-"""Active set, dx/dλ = C⁻¹g, the ratio test and the rate problem (FORMULATION.md §5)."""
+"""Active set, dx/dλ = C⁻¹g, the ratio test and the rate problem (docs/formulation.md §5)."""
 
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""The sensitivity stepper against independent fine-increment paths (FORMULATION.md §5)."""
+"""The sensitivity stepper against independent fine-increment paths (docs/formulation.md §5)."""
 
 import dataclasses
 

@@ -2,7 +2,7 @@
 
 The layer (thickness ``a``) is pressed on the half-plane by a uniform pressure ``P₀`` and
 loaded by a concentrated tangential force ``Q = λ P₀ a`` (direction +x) on its top at
-``x = 0``; λ goes ``0 → λ₁ (A) → −λ₁ (B) → λ₁ (C)`` (paper §4, Fig. 7; FORMULATION.md §6),
+``x = 0``; λ goes ``0 → λ₁ (A) → −λ₁ (B) → λ₁ (C)`` (paper §4, Fig. 7; docs/formulation.md §6),
 with Comninou & Barber (1983) as the closed-form reference for an infinite layer.
 
 Modelling choices, and why:

@@ -9,7 +9,7 @@ direction ``g``: the solutions of the *rate problem*. Here each node with a choi
 its admissible statuses (open, stick, slip+, slip−) and every combination is tried, all at
 once by low-rank updates of one factorization
 (:class:`~lcpfric.stepping.basis.BasisFactor`); several distinct solutions mean the
-quasi-static path branches, none that it cannot go on without a jump (FORMULATION.md §5).
+quasi-static path branches, none that it cannot go on without a jump (docs/formulation.md §5).
 """
 
 from __future__ import annotations

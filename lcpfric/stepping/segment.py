@@ -181,7 +181,7 @@ def _predicted(run: Run, o: Origin, guesses) -> Found | None:
 
 def _trial(run: Run, o: Origin, h_try: float) -> Found:
     """The backend's solve at a trial increment, halved until its basis holds at the start
-    (FORMULATION.md §5). A jump found by the shrinking trial has ``start`` None. Raises
+    (docs/formulation.md §5). A jump found by the shrinking trial has ``start`` None. Raises
     :class:`_Stop` at a breakdown when the path is to stop there."""
     s = run.settings
     breakdown = None

@@ -4,7 +4,7 @@ On a complementary basis (``basis[i]`` True where ``w_i`` is basic) the basic va
 the LCP ``z = M w + r(λ)`` solve ``C x = r(λ)`` with the basis matrix ``C`` of
 :meth:`LCP.basis_matrix`; with ``r(λ) = r₀ + λ g`` (eq. (56)) they are linear,
 ``x(λ) = C⁻¹ r₀ + λ C⁻¹ g``, for as long as the basis stays feasible. The paper writes the
-same derivative as ``D = −M⁻¹Gᵀ`` (eq. (57)) when every ``w`` is basic.
+same derivative as ``D = −M⁻¹Gᵀ`` (eq. (55)) when every ``w`` is basic.
 
 Pairs (:mod:`lcpfric.layout`). Two kinds of pair carry no sign information and are left out
 of the ratio test (they are *structural*, :meth:`~lcpfric.layout.Layout.signed`): the
