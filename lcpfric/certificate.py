@@ -68,6 +68,7 @@ import numpy as np
 from .scaling import rhs_level, solution_level
 
 __all__ = ["Residuals", "ContactResiduals", "Scales", "problem_scales", "residuals", "passes",
+           "contact_residuals",
            "check"]
 
 _SOLUTION_BELOW_DATA = 1e-4  # how much smaller than the data's a solution's scale may be
@@ -261,3 +262,53 @@ def check(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z, tol: float):
         if max(exact) > tol:
             return False, zc
     return True, zc
+
+
+def contact_residuals(layout, w, z, r) -> ContactResiduals:
+    """The contact conditions of ``(w, z)`` (an increment LCP of eq. (43) with right-hand side
+    ``r`` and the physical ``layout``, :class:`lcpfric.layout.Layout`), node by node in
+    physical terms (module docstring).
+
+    Scales: the force scale ``F̄`` is the largest of the forces ``|P|, |S_T|`` and of
+    the data's own (the displacements ``r`` of the gaps and load terms over the largest
+    flexibility; with rigid bodies also ``|HF|`` over the largest ``|A|``); the
+    displacement scale of node i is its flexibility times ``F̄``, and the scale of rigid
+    row j the larger of its own terms and ``F̄ max_i |A_ij|``. All change with the units
+    of force and length as the quantities they judge."""
+    f = layout.forces(w, z)
+    mu, flex = layout.mu, layout.flexibility
+    top = float(flex.max())
+    r = np.asarray(r, dtype=float)
+    data = float(np.abs(r[layout.displacements]).max()) / top
+    HF = r[layout.q_plus]
+    A_n, A_t = layout.A_n, layout.A_t
+    if layout.m:
+        data = max(data, float(np.abs(HF).max()) / float(np.abs(layout.A).max()))
+    force = max(float(np.abs(f.P).max()), float(np.abs(f.S_T).max()), data)
+    disp = flex * force
+    P, S, Dn, DT = f.P, f.S_T, f.D_n, f.D_T
+    normal = np.minimum(_rel(P, force), _rel(Dn, disp))
+    slip = np.maximum(np.minimum(_rel(DT, disp), _rel(S + mu * P, force)),
+                      np.minimum(_rel(-DT, disp), _rel(mu * P - S, force)))
+    if layout.m:  # each rigid row against its own terms, and at least the force scale's
+        eq = A_n.T @ P + A_t.T @ S + HF
+        size = np.abs(A_n).T @ np.abs(P) + np.abs(A_t).T @ np.abs(S) + np.abs(HF)
+        size = np.maximum(size, force * np.abs(layout.A).max(axis=0))
+        equilibrium = _rel(np.abs(eq), size)
+    else:
+        equilibrium = np.zeros(0)
+    return ContactResiduals(
+        force=force, displacement=disp, P_negative=_rel(-P, force),
+        cone=_rel(np.abs(S) - mu * P, force), gap_negative=_rel(-Dn, disp), normal=normal,
+        slip=slip, equilibrium=equilibrium)
+
+
+
+
+def _rel(a, scale) -> np.ndarray:
+    """``max(a, 0) / scale`` with ``0 / 0 = 0`` and ``x / 0 = inf``."""
+    out = np.zeros(np.shape(a))
+    pos, ok = a > 0, np.asarray(scale) > 0
+    np.divide(a, scale, out=out, where=pos & ok)
+    out[pos & ~ok] = np.inf
+    return out

@@ -12,8 +12,7 @@ with ``S_T = T+ − μP`` (so ``T− = μP − S_T``), ``D_T = D_T+ − D_T−``
 to no node.
 
 A :class:`Layout` holds the sizes and, for an LCP of a :class:`~lcpfric.ContactProblem`,
-the physical data the backends and the stepper need beside ``M`` and ``r``: ``μ``, the
-flexibility ``B`` and the rigid-body maps ``A``. It gives
+its physical data ``μ``, ``B`` (flexibility) and ``A`` (rigid-body maps). It gives
 
 * the named slices of the blocks (:attr:`Layout.P` … :attr:`Layout.V_minus`) and the
   readable name of an index (:meth:`Layout.label`);
@@ -21,8 +20,9 @@ flexibility ``B`` and the rigid-body maps ``A``. It gives
   :meth:`Layout.point` (with :meth:`Layout.canonical` for values known on a basis);
 * the one table between a node's contact status and the basic variables of its three pairs
   (:data:`BASIC`; :meth:`Layout.basis`, :meth:`Layout.statuses`, :meth:`Layout.with_node`);
-* the physical units of rows and columns (:meth:`Layout.units`) and the contact conditions
-  node by node (:meth:`Layout.contact_residuals`), in which the certificate judges.
+* the physical units of rows and columns (:meth:`Layout.units`), in which the certificate
+  judges (and states the contact conditions node by node,
+  :func:`lcpfric.certificate.contact_residuals`).
 
 Status of a node and its basis (``True``: the ``w`` of the pair is basic)
 
@@ -35,8 +35,7 @@ slip+         P     –     –       ``D_T+ > 0`` basic, ``T+ = 0``: ``S_T = �
 slip−         P     T+    D_T−    ``D_T− > 0`` basic, ``T− = 0``: ``S_T = +μP``
 ============ ===== ===== ======= ===========================================================
 
-An open node has a second basis, every ``z`` basic (:data:`OPEN_Z`: ``D_T`` held by
-``D_T+``); both mean the same status.
+An open node has a second basis, every ``z`` basic (:data:`OPEN_Z`: ``D_T`` in ``D_T+``).
 """
 
 from __future__ import annotations
@@ -47,7 +46,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .certificate import ContactResiduals
 from .errors import InputError
 from .scaling import Equilibration
 
@@ -154,16 +152,6 @@ class Layout:
         object.__setattr__(self, "_slices", tuple(slice(starts[i], starts[i + 1])
                                                   for i in range(5)))
 
-    def __eq__(self, other) -> bool:  # the sizes and the data, compared by value
-        if not isinstance(other, Layout):
-            return NotImplemented
-        same = lambda a, b: (a is None and b is None) or (  # noqa: E731
-            a is not None and b is not None and np.array_equal(a, b))
-        return ((self.k, self.m) == (other.k, other.m) and same(self.mu, other.mu)
-                and same(self.B, other.B) and same(self.A, other.A))
-
-    __hash__ = object.__hash__
-
     # ------------------------------------------------------------------ sizes and slices
     @property
     def n(self) -> int:
@@ -239,21 +227,13 @@ class Layout:
         return self.label(i, of).split("[")[0]
 
     # ------------------------------------------------------------------ physical data
-    @functools.cached_property
-    def B_nn(self) -> np.ndarray:
-        return self._B(0, 0)
-
-    @functools.cached_property
-    def B_nt(self) -> np.ndarray:
-        return self._B(0, 1)
-
-    @functools.cached_property
-    def B_tn(self) -> np.ndarray:
-        return self._B(1, 0)
-
-    @functools.cached_property
-    def B_tt(self) -> np.ndarray:
-        return self._B(1, 1)
+    # the flexibility's blocks (k × k) and the rigid-body maps (k × m)
+    B_nn = property(lambda self: self._B(0, 0), doc="``B_nn``: normal per normal force.")
+    B_nt = property(lambda self: self._B(0, 1), doc="``B_nt``: normal per tangential force.")
+    B_tn = property(lambda self: self._B(1, 0), doc="``B_tn``: tangential per normal force.")
+    B_tt = property(lambda self: self._B(1, 1), doc="``B_tt``: tangential per tangential.")
+    A_n = property(lambda self: self.A[:self.k], doc="``A_n``: normal per rigid unknown.")
+    A_t = property(lambda self: self.A[self.k:], doc="``A_t``: tangential per rigid unknown.")
 
     def _B(self, i: int, j: int) -> np.ndarray:
         if self.B is None:
@@ -261,14 +241,6 @@ class Layout:
                              "ContactProblem)")
         k = self.k
         return self.B[i * k:(i + 1) * k, j * k:(j + 1) * k]
-
-    @property
-    def A_n(self) -> np.ndarray:
-        return self.A[:self.k]
-
-    @property
-    def A_t(self) -> np.ndarray:
-        return self.A[self.k:]
 
     @functools.cached_property
     def flexibility(self) -> np.ndarray:
@@ -418,60 +390,11 @@ class Layout:
         return Equilibration(dz, dw, zero, zero.copy(), 1)
 
     def units(self) -> Equilibration:
-        """Physical units of the LCP's rows and columns, for a force unit of 1: forces
-        (``P``, ``T+``; rows ``T−``) 1, the displacements at node i (``D_T−``; rows ``D_n``,
-        ``D_T+``) its :attr:`flexibility` ``b_i``, a rigid-body unknown ``q_j`` the largest
-        ``b`` over its largest ``|A_ij|``, and its equilibrium rows that ``|A_ij|`` (force
-        times ``A``). All of one kind share one unit, whatever the matrix's pattern: one
-        component. A change of the force or length unit changes them as it changes the
-        quantities, which is what the certificate and the stepper need of their scales
-        (:mod:`lcpfric.certificate`)."""
+        """Physical units of the LCP's rows and columns for a force unit of 1: forces 1, the
+        displacements at node i its :attr:`flexibility`, a rigid-body unknown ``q_j`` the
+        largest flexibility over its largest ``|A_ij|`` (its equilibrium rows: that
+        ``|A_ij|``); one component. They change with the units of force and length as the
+        quantities do, as the certificate and the stepper need (:mod:`lcpfric.certificate`)."""
         if self.B is None:
             raise InputError("layout: physical units need the flexibility B")
         return self._units
-
-    def contact_residuals(self, w, z, r) -> ContactResiduals:
-        """The contact conditions of ``(w, z)`` (an increment LCP with right-hand side
-        ``r``), node by node in physical terms (:mod:`lcpfric.certificate`).
-
-        Scales: the force scale ``F̄`` is the largest of the forces ``|P|, |S_T|`` and of
-        the data's own (the displacements ``r`` of the gaps and load terms over the largest
-        flexibility; with rigid bodies also ``|HF|`` over the largest ``|A|``); the
-        displacement scale of node i is its flexibility times ``F̄``, and the scale of rigid
-        row j the larger of its own terms and ``F̄ max_i |A_ij|``. All change with the units
-        of force and length as the quantities they judge."""
-        f = self.forces(w, z)
-        mu, flex = self.mu, self.flexibility
-        top = float(flex.max())
-        r = np.asarray(r, dtype=float)
-        data = float(np.abs(r[self.displacements]).max()) / top
-        HF = r[self.q_plus]
-        A_n, A_t = self.A_n, self.A_t
-        if self.m:
-            data = max(data, float(np.abs(HF).max()) / float(np.abs(self.A).max()))
-        force = max(float(np.abs(f.P).max()), float(np.abs(f.S_T).max()), data)
-        disp = flex * force
-        P, S, Dn, DT = f.P, f.S_T, f.D_n, f.D_T
-        normal = np.minimum(_rel(P, force), _rel(Dn, disp))
-        slip = np.maximum(np.minimum(_rel(DT, disp), _rel(S + mu * P, force)),
-                          np.minimum(_rel(-DT, disp), _rel(mu * P - S, force)))
-        if self.m:  # each rigid row against its own terms, and at least the force scale's
-            eq = A_n.T @ P + A_t.T @ S + HF
-            size = np.abs(A_n).T @ np.abs(P) + np.abs(A_t).T @ np.abs(S) + np.abs(HF)
-            size = np.maximum(size, force * np.abs(self.A).max(axis=0))
-            equilibrium = _rel(np.abs(eq), size)
-        else:
-            equilibrium = np.zeros(0)
-        return ContactResiduals(
-            force=force, displacement=disp, P_negative=_rel(-P, force),
-            cone=_rel(np.abs(S) - mu * P, force), gap_negative=_rel(-Dn, disp), normal=normal,
-            slip=slip, equilibrium=equilibrium)
-
-
-def _rel(a, scale) -> np.ndarray:
-    """``max(a, 0) / scale`` with ``0 / 0 = 0`` and ``x / 0 = inf``."""
-    out = np.zeros(np.shape(a))
-    pos, ok = a > 0, np.asarray(scale) > 0
-    np.divide(a, scale, out=out, where=pos & ok)
-    out[pos & ~ok] = np.inf
-    return out

@@ -193,7 +193,7 @@ class LCP:
     def _contact(self):
         if self.layout is None or not self.layout.physical:
             return None
-        return lambda w, z: self.layout.contact_residuals(w, z, self.r)
+        return lambda w, z: certificate.contact_residuals(self.layout, w, z, self.r)
 
     def residuals(self, w, z=None) -> Residuals:
         """Residuals of ``w`` (and ``z``; by default ``z = M w + r``), as defined in

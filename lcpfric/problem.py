@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 
-from .certificate import ContactResiduals
+from .certificate import ContactResiduals, contact_residuals
 from .errors import InputError, ModelError
 from .layout import Forces, Layout
 from .lcp import LCP, as_matrix, as_vector
@@ -278,8 +278,8 @@ class ContactProblem:
 
     def contact_residuals(self, w, z, r) -> ContactResiduals:
         """The contact conditions of ``(w, z)``, node by node
-        (:meth:`lcpfric.layout.Layout.contact_residuals`)."""
-        return self.layout.contact_residuals(w, z, r)
+        (:func:`lcpfric.certificate.contact_residuals`)."""
+        return contact_residuals(self.layout, w, z, r)
 
     def initial_state(self) -> ContactState:
         """The unloaded state: zero forces, gaps ``beta``, no slip, load 0 (no preload)."""

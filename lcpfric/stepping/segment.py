@@ -141,11 +141,12 @@ def _jump_step(o: Origin, tol: float, h: float, h_max: float) -> float:
     return h
 
 
-def _after_event(lay: Layout, basis, idx: int, label: str) -> list[np.ndarray]:
+def _after_event(lay: Layout, basis, idx: int) -> list[np.ndarray]:
     """The bases the event's pivot leads to: node ``idx``'s blocking pair exchanged, i.e.
     the node in each status the blocking variable predicts (a closing node: stick first)."""
     node = lay.node_of(idx)
-    return [lay.with_node(basis, node, st) for st in _EXPECTED[label.split("[")[0]]]
+    kind = lay.kind(idx, "w" if basis[idx] else "z")
+    return [lay.with_node(basis, node, st) for st in _EXPECTED[kind]]
 
 
 def _at_reversal(lay: Layout, basis) -> list[np.ndarray]:
@@ -312,10 +313,11 @@ def sensitivity_segment(run: Run, state: ContactState, seg: int, a: float, b: fl
             if end:
                 ev, guesses = Event(EventKind.SEGMENT_END), []
             else:
-                label = lay.label(st.index, "w" if basis[st.index] else "z")
-                ev = Event(EventKind.STATUS_CHANGE, (lay.node_of(st.index),), pair=label,
-                           expected=_EXPECTED[label.split("[")[0]])
-                guesses = _after_event(lay, basis, st.index, label) if s.predict else []
+                of = "w" if basis[st.index] else "z"
+                ev = Event(EventKind.STATUS_CHANGE, (lay.node_of(st.index),),
+                           pair=lay.label(st.index, of),
+                           expected=_EXPECTED[lay.kind(st.index, of)])
+                guesses = _after_event(lay, basis, st.index) if s.predict else []
             run.record(seg, lam1, sign * h, ev, basis, status, state, breakdown,
                        found.source, rate)
             lam = lam1
