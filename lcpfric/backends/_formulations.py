@@ -1,4 +1,4 @@
-"""The QP formulations of the contact LCP (FORMULATION.md §4) and the units they are posed
+"""The QP formulations of the contact LCP (docs/formulation.md §4) and the units they are posed
 in; the method is described in :mod:`lcpfric.backends.qp`."""
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ STALL = 10  # outer iterations without progress after which a fixed point is dec
 
 @dataclass(frozen=True)
 class Scales:
-    """The problem's own units, in which every QP here is posed (FORMULATION.md §4).
+    """The problem's own units, in which every QP here is posed (docs/formulation.md §4).
 
     ``flex`` (b) is the flexibility scale ``‖B‖_∞`` (the largest absolute row sum, ≥ the
     spectral norm), ``force`` (f) a force scale, ``disp = b f`` the displacement scale,

@@ -27,7 +27,7 @@ def guess_basis(lcp: LCP, w: np.ndarray, z: np.ndarray,
     """The complementary basis an approximate ``(w, z)`` points to (``True``: ``w_i`` basic).
 
     Decided per node, not per pair, so that the basis matrix stays nonsingular at open nodes
-    (FORMULATION.md §5): the tangential pairs are those of the status the slip points to in
+    (docs/formulation.md §5.7): the tangential pairs are those of the status the slip points to in
     the layout's table (:meth:`Layout.basis <lcpfric.layout.Layout.basis>`): slip+ if
     ``D_T+ − T+ > 0`` (and ``≥ D_T− − T−``), slip− if ``D_T− − T− > 0``, else stick; the
     normal pair is ``P`` where ``P > D_n`` (contact), else ``D_n``. An open node so gets the

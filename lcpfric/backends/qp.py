@@ -1,4 +1,4 @@
-"""QP formulations of the contact LCP, shared by the QP backends (FORMULATION.md §4).
+"""QP formulations of the contact LCP, shared by the QP backends (docs/formulation.md §4).
 
 Every backend solves the same generic QP::
 
