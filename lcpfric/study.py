@@ -37,8 +37,8 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ._optional import check, require
 from .errors import InputError
+from .optional import check, require
 
 __all__ = ["Study", "StudyResult", "run_study", "case_id", "load_study", "study_names"]
 

@@ -367,3 +367,30 @@ def test_a_path_longer_than_max_steps_is_recorded_as_a_failure(predict):
     assert 10 <= len(path.steps) <= 12  # the steps made before it are kept
     full = follow(prob, CYCLE, predict=predict)
     assert np.array_equal(path.loads, full.loads[:len(path.steps)])
+
+
+def test_prediction_follows_the_declared_capability_not_the_name():
+    """The stepper predicts each step's basis for a backend that declares it returns a
+    complementary basis, whatever its name: the same Lemke under another name predicts
+    only when it carries that declaration, and then takes the same path."""
+    import lcpfric.backends.lemke as lemke_module
+    from lcpfric.backends import capabilities
+
+    def plain(lcp, **kw):
+        return lemke_module.solve(lcp, **kw)
+
+    def declared(lcp, **kw):
+        return lemke_module.solve(lcp, **kw)
+
+    declared.capabilities = capabilities("lemke")
+    prob = springs.three_nodes()
+    by_name = follow(prob, CYCLE)
+    undeclared = follow(prob, CYCLE, backend=plain)
+    with_caps = follow(prob, CYCLE, backend=declared)
+    assert by_name.complete and undeclared.complete and with_caps.complete
+    assert "pivot" not in {s.basis_source for s in undeclared.steps}
+    assert [s.basis_source for s in with_caps.steps] == [s.basis_source for s in by_name.steps]
+    assert "pivot" in {s.basis_source for s in with_caps.steps}
+    # the same events either way (a prediction only saves solves)
+    assert [s.status for s in undeclared.steps] == [s.status for s in by_name.steps]
+    np.testing.assert_allclose(undeclared.loads, by_name.loads, rtol=0, atol=1e-10)

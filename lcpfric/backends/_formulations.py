@@ -3,6 +3,7 @@ in; the method is described in :mod:`lcpfric.backends.qp`."""
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,7 +13,8 @@ from ..layout import Layout
 from ..lcp import LCP
 from ._inner import QP
 
-__all__ = ["ACCURACY", "FORMULATIONS", "STALL", "Scales", "contact_scales", "lcp_scaling",
+__all__ = ["ACCURACY", "Formulation", "FORMULATIONS", "STALL", "Scales", "contact_scales",
+           "lcp_scaling",
            "scaled_matrix", "Tresca", "Saxce", "Direct", "project_cone", "contact_point"]
 
 #: Named accuracy settings: the inner solvers' tolerance (absolute and relative, each
@@ -23,7 +25,15 @@ ACCURACY: dict[str, float] = {
     "high": 1e-11,  # close to double precision on well-scaled problems
 }
 
-FORMULATIONS = ("direct", "tresca", "saxce")
+class Formulation(enum.StrEnum):
+    """The QPs a backend can pose (module docstring of :mod:`lcpfric.backends.qp`)."""
+
+    DIRECT = "direct"  # the QP (45)–(47) itself: one QP, nonconvex for μ > 0
+    TRESCA = "tresca"  # fixed point on the normal forces: convex QPs
+    SAXCE = "saxce"  # fixed point on the slip magnitudes (de Saxcé): convex QPs
+
+
+FORMULATIONS = tuple(f.value for f in Formulation)
 STALL = 10  # outer iterations without progress after which a fixed point is declared stalled
 
 
@@ -175,7 +185,8 @@ class _Contact:
 
 
 class Tresca(_Contact):
-    name = "tresca"
+    name = Formulation.TRESCA
+    fixed_point = True  # a sequence of QPs, each with the last iterate's data
 
     def __init__(self, lcp: LCP, P0: np.ndarray | None = None):
         super().__init__(lcp)
@@ -209,7 +220,8 @@ class Tresca(_Contact):
 
 
 class Saxce(_Contact):
-    name = "saxce"
+    name = Formulation.SAXCE
+    fixed_point = True
 
     def __init__(self, lcp: LCP, s0: np.ndarray | None = None):
         super().__init__(lcp)
@@ -266,7 +278,8 @@ class Direct:
     product ``w_i z_i`` has the same unit there, so the objective ``ŵᵀẑ`` is ``wᵀz`` up to
     one factor)."""
 
-    name = "direct"
+    name = Formulation.DIRECT
+    fixed_point = False  # one QP: its inner solver's answer is the answer
 
     def __init__(self, lcp: LCP):
         self.lcp = lcp

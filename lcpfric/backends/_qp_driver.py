@@ -10,11 +10,11 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .._threads import blas_limit
 from ..errors import InputError
 from ..lcp import LCP
 from ..solution import BackendResult, Status
-from ._formulations import ACCURACY, FORMULATIONS, STALL, Direct, Saxce, Tresca, scaled_matrix
+from ..threads import blas_limit
+from ._formulations import ACCURACY, STALL, Direct, Formulation, Saxce, Tresca, scaled_matrix
 from ._inner import QP, Inner, InnerFactory, NonConvex, QPState, check_time_limit
 from ._polish import guess_basis, guess_units, polish
 
@@ -26,19 +26,22 @@ MIN_SLICE = 1e-3
 
 
 def _formulation(lcp: LCP, formulation: str | None, warm_start: object):
-    name = formulation
-    if name is None:
+    if formulation is None:
         prob = lcp.layout
-        name = "tresca" if prob is not None and prob.physical and np.any(prob.mu > 0) \
-            else "direct"
-    if name not in FORMULATIONS:
-        raise InputError(f"formulation: {name!r} is not one of {FORMULATIONS}")
-    if name == "direct":
+        friction = prob is not None and prob.physical and np.any(prob.mu > 0)
+        name = Formulation.TRESCA if friction else Formulation.DIRECT
+    else:
+        try:
+            name = Formulation(formulation)
+        except ValueError:
+            raise InputError(f"formulation: {formulation!r} is not one of "
+                             f"{[f.value for f in Formulation]}") from None
+    if name is Formulation.DIRECT:
         return Direct(lcp)
     prev = getattr(warm_start, "w", None)
     if prev is not None and np.shape(prev) != (lcp.n,):
         prev = None  # a solution of another problem: start cold
-    if name == "tresca":
+    if name is Formulation.TRESCA:
         P0 = None if prev is None else np.asarray(prev)[lcp.layout.P]
         return Tresca(lcp, P0)
     if prev is None:
@@ -104,7 +107,7 @@ def solve_with(
         reused = False
     setup = time.perf_counter() - t0
     run = _Run(lcp, form, inner, eps=eps, outer_tol=outer_tol, relax=relax, polish=polish,
-               limit=1 if form.name == "direct" else outer_max_iter,
+               limit=outer_max_iter if form.fixed_point else 1,
                deadline=t0 + time_limit, time_limit=time_limit, n_x=qp.n)
     # numpy's dense work here (gaps, residuals, the polish solve) is small and BLAS-2 bound:
     # a multi-threaded BLAS on a busy 2-core machine made a 300 × 300 solve 37× slower
@@ -248,12 +251,12 @@ class _Run:
             # no progress: the best residual of the last STALL QPs is not 1 % below the best
             # before them (the inner accuracy is the limit, or the fixed point cycles)
             stalled = len(h) > STALL and min(h[-STALL:]) >= 0.99 * min(h[:-STALL])
-            settled = form.name == "direct" or stalled or (
+            settled = not form.fixed_point or stalled or (
                 last_guess is not None and np.array_equal(guess, last_guess))
             if self.polish and settled and self._try_polish():
                 self.status = Status.SOLVED
                 return
-            if form.name == "direct":
+            if not form.fixed_point:
                 self.status = Status.SOLVED  # the inner solver's claim; the certificate decides
                 return
             if stalled:

@@ -75,11 +75,11 @@ import time
 import numpy as np
 import scipy.linalg as sla
 
-from .._threads import blas_limit
 from ..errors import InputError
 from ..layout import Layout
 from ..lcp import LCP
 from ..solution import BackendResult, Status
+from ..threads import blas_limit
 from ._crash import crash
 from ._factor import LemkeFactor, warm_basis
 from ._pivoting import _run

@@ -81,6 +81,7 @@ from ._formulations import (
     FORMULATIONS,
     STALL,
     Direct,
+    Formulation,
     Saxce,
     Scales,
     Tresca,
@@ -105,7 +106,8 @@ from ._polish import guess_basis, guess_units, polish
 from ._qp_driver import qp_backend, solve_with
 
 __all__ = ["QP", "Inner", "InnerFactory", "InnerResult", "QPState", "NonConvex", "ACCURACY",
-           "FORMULATIONS", "STALL", "solve_with", "qp_backend", "contact_point", "project_cone",
+           "Formulation", "FORMULATIONS", "STALL", "solve_with", "qp_backend", "contact_point",
+           "project_cone",
            "Scales", "contact_scales", "lcp_scaling", "scaled_matrix", "Tresca", "Saxce",
            "Direct", "guess_basis", "guess_units", "polish", "check_native", "public_settings",
            "BACKEND_OPTIONS"]

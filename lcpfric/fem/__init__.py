@@ -32,7 +32,7 @@ Modules: :mod:`~lcpfric.fem.elasticity` (the material laws :class:`PlaneStrain` 
 :mod:`~lcpfric.fem.fields` (recovery and VTU export).
 """
 
-from .._optional import check
+from ..optional import check
 
 check("skfem", "fem", "lcpfric.fem (the finite-element layer)")
 

@@ -19,7 +19,7 @@ import os
 
 import numpy as np
 
-from .._optional import require
+from ..optional import require
 from ..stepping import EventKind
 from .layer import COMNINOU_BARBER, PAPER, LayerResult
 

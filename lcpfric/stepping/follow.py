@@ -9,9 +9,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._threads import blas_limit
+from ..backends import capabilities
 from ..errors import InputError, SolveFailed
 from ..problem import ContactProblem
+from ..threads import blas_limit
 from .loads import LoadHistory
 from .path import Change, Event, EventKind, Path
 from .run import (
@@ -68,9 +69,10 @@ def _with_changes(steps):
 
 
 def _predicts(backend) -> bool:
-    """Whether a backend's solutions carry the complementary basis a warm-started solve
-    pivots from (then the stepper predicts each step's basis by that pivot)."""
-    return backend == "lemke"
+    """Whether the backend declares that its solutions carry the complementary basis a
+    warm-started solve pivots from (:class:`~lcpfric.backends.Capabilities`): then the
+    stepper predicts each step's basis by that pivot."""
+    return capabilities(backend).returns_basis
 
 
 def _positive_int(name, value):
@@ -134,9 +136,10 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
         ``max(10 000, 20 k × segments)``, room for every node to change status a few times
         per segment (the k = 400 chain's full cycle takes 1133 steps).
     predict : bool, optional
-        Take each step's basis from the last event's pivot (see the module docstring)
-        before asking the backend. Default: for ``"lemke"``, whose warm-started solve makes
-        that very pivot; off for the other backends, so that each finds its own basis.
+        Take each step's basis from the last event's pivot (see :mod:`lcpfric.stepping`)
+        before asking the backend. Default: what the backend's capabilities declare
+        (``returns_basis``: Lemke, whose warm-started solve makes that very pivot); off for
+        the others, so that each finds its own basis.
     tolerances : Tolerances
         Every threshold of the stepper (:class:`~lcpfric.stepping.Tolerances`).
     blas_threads : int or None

@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._optional import require
 from ..layout import NodeStatus
+from ..optional import require
 
 __all__ = ["EventKind", "BasisSource", "Change", "Event", "Step", "Failure", "Path"]
 
