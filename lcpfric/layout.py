@@ -292,8 +292,7 @@ class Layout:
                       q=w[self.q_plus] - w[self.q_minus], T_plus=Tp, T_minus=Tm,
                       D_T_plus=DTp, D_T_minus=DTm)
 
-    def slip(self, w, z) -> np.ndarray:
-        """``D_T = D_T+ − D_T−`` of ``(w, z)``."""
+    def slip(self, w, z) -> np.ndarray:  # D_T = D_T+ − D_T−
         return np.asarray(z)[self.D_T_plus] - np.asarray(w)[self.D_T_minus]
 
     def point(self, P, S_T, D_n, D_T=None, q=None) -> tuple[np.ndarray, np.ndarray]:
@@ -326,8 +325,7 @@ class Layout:
         return w, z
 
     def rates(self, w, z) -> np.ndarray:
-        """``(P', S_T', D_n', D_T', q')`` stacked, from rates ``(w', z')`` of the LCP's
-        variables (the physical rates, in which distinct solutions differ)."""
+        """``(P', S_T', D_n', D_T', q')`` stacked, from rates ``(w', z')`` of the variables."""
         f = self.forces(w, z)
         return np.concatenate([f.P, f.S_T, f.D_n, f.D_T, f.q])
 
@@ -341,8 +339,10 @@ class Layout:
         """The complementary basis of node ``statuses`` (NodeStatus, or indices into
         :data:`ORDER`, one per node) with ``q+`` basic where ``q_sign ≥ 0`` (default
         everywhere), else ``q−``; ``V∓`` the partners."""
-        codes = np.asarray([ORDER.index(s) if isinstance(s, NodeStatus) else s
-                            for s in statuses], dtype=np.int64)
+        codes = statuses  # codes already: the hot path of the rate problem and the crash
+        if not (isinstance(statuses, np.ndarray) and statuses.dtype.kind in "iu"):
+            codes = np.asarray([ORDER.index(s) if isinstance(s, NodeStatus) else s
+                                for s in statuses], dtype=np.int64)
         b = np.zeros(self.n, bool)
         b[self.contact] = BITS[codes].T.ravel()
         if self.m:

@@ -102,7 +102,7 @@ def random_friction_problem(
     beta = np.where(is_open, 1e3, rng.uniform(0.0, 0.02, k))
     A_n = np.ones((k, 1))
     A_t = np.zeros((k, 1))
-    total = 0.2 * k  # the normal force the body is pressed with
+    total = k * 0.2  # the normal force the body is pressed with
     HF = [-total]
     if m == 2:
         A_n = np.hstack([A_n, (x - x.mean())[:, None]])  # a small rotation about the centre
