@@ -150,7 +150,8 @@ class Layout:
         object.__setattr__(self, "A", A)
         starts = (0, k, 2 * k, 3 * k, 3 * k + m, 3 * k + 2 * m)
         object.__setattr__(self, "_slices", tuple(slice(starts[i], starts[i + 1])
-                                                  for i in range(5)))
+                                                  for i in range(5))
+                           + (slice(0, 3 * k), slice(0, 2 * k)))
 
     # ------------------------------------------------------------------ sizes and slices
     @property
@@ -185,7 +186,7 @@ class Layout:
     @property
     def contact(self) -> slice:
         """The ``3k`` entries of the nodes' pairs (``P, T+, D_T−`` / ``D_n, D_T+, T−``)."""
-        return slice(0, 3 * self.k)
+        return self._slices[5]
 
     @property
     def rigid(self) -> slice:
@@ -196,12 +197,12 @@ class Layout:
     def displacements(self) -> slice:
         """The ``2k`` rows ``D_n, D_T+`` (and columns ``P, T+``): per node, normal then
         tangential, the order of ``B``."""
-        return slice(0, 2 * self.k)
+        return self._slices[6]
 
     def by_pair(self, v) -> np.ndarray:
         """The ``3k`` node entries of ``v`` as a (3, k) array: row 0 the ``P``/``D_n``
         pairs, row 1 ``T+``/``D_T+``, row 2 ``D_T−``/``T−`` (a view where ``v`` allows)."""
-        return np.asarray(v)[self.contact].reshape(3, self.k)
+        return np.asarray(v)[self._slices[5]].reshape(3, self.k)
 
     def node_of(self, i: int) -> int | None:
         """The node whose pair is at index ``i``, or None for a rigid-body pair."""
@@ -222,8 +223,7 @@ class Layout:
                 return f"{names[b]}[{i - s.start}]"
         raise IndexError(i)
 
-    def kind(self, i: int, of: str = "w") -> str:
-        """The block name of index ``i`` (``'P'``, ``'T-'``, …)."""
+    def kind(self, i: int, of: str = "w") -> str:  # the block name: 'P', 'T-', …
         return self.label(i, of).split("[")[0]
 
     # ------------------------------------------------------------------ physical data

@@ -21,7 +21,7 @@ import warnings
 import numpy as np
 import scipy.linalg as sla
 
-from ..layout import OPEN_Z, ORDER, Layout, NodeStatus
+from ..layout import BITS, OPEN_Z, ORDER, Layout, NodeStatus
 from ._scaling import _Scaled
 
 __all__ = ["crash"]
@@ -34,10 +34,10 @@ OPEN, STICK, SLIP_PLUS, SLIP_MINUS = (ORDER.index(s) for s in (
 def _basis_of(status: np.ndarray, open_z: np.ndarray, sc: _Scaled, layout: Layout) -> np.ndarray:
     """The basis of the node statuses (``open_z``: an open node in its every-``z`` basis) on
     the system ``sc`` (the LCP, or the mixed one with every free ``q`` basic)."""
-    full = layout.basis(status)
-    layout.by_pair(full)[:, open_z & (status == OPEN)] = np.array(OPEN_Z)[:, None]
+    bits = BITS[status]  # (k, 3): P, T+, D_T− basic per node (the layout's table)
+    bits[open_z & (status == OPEN)] = OPEN_Z
     basis = np.zeros(sc.n, dtype=bool)
-    basis[layout.contact] = full[layout.contact]
+    basis[layout.contact] = bits.T.ravel()
     if sc.free is not None:
         basis |= sc.free
     return basis
