@@ -114,8 +114,9 @@ def main(argv=None):
         "# Lemke vs one dense LU (same run)\n\n"
         f"numpy {np.__version__}, scipy {scipy.__version__}, Python {platform.python_version()},"
         f" {platform.machine()}, repeat {args.repeat} (medians)\n\n" + table + "\n\n"
-        "Reference point (measured elsewhere): Siconos' C Lemke takes about 3× one LU at "
-        "n = 300 and 10× at n = 1200 on friction LCPs of eq. (43).\n"
+        "Reference point (measured elsewhere, side by side on friction LCPs of eq. (43), the "
+        "same M and r, one BLAS thread): Siconos' C lexicographic Lemke takes 0.86× one LU "
+        "at n = 60, 2.5–2.8× at n = 300, 6× at n = 1200 and 20× at n = 2400.\n"
     )
     return rows
 
