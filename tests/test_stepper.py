@@ -394,3 +394,24 @@ def test_prediction_follows_the_declared_capability_not_the_name():
     # the same events either way (a prediction only saves solves)
     assert [s.status for s in undeclared.steps] == [s.status for s in by_name.steps]
     np.testing.assert_allclose(undeclared.loads, by_name.loads, rtol=0, atol=1e-10)
+
+
+def test_tolerances_record_reaches_the_stepper_and_is_checked():
+    """``follow(tolerances=...)`` is what the steps use: with the rate problem capped at one
+    status combination it is skipped (``rate_solutions == -1``) where the default enumerates
+    it, and the path is the same (the trial solves find the bases instead); bad records are
+    refused with a typed error naming the field."""
+    from lcpfric.stepping import Tolerances
+
+    prob = springs.three_nodes()
+    default = follow(prob, CYCLE)
+    capped = follow(prob, CYCLE, tolerances=Tolerances(max_combinations=1))
+    assert default.complete and capped.complete
+    skipped = [s.rate_solutions for s in capped.steps].count(-1)
+    assert skipped > [s.rate_solutions for s in default.steps].count(-1)
+    assert [s.status for s in capped.steps] == [s.status for s in default.steps]
+    np.testing.assert_allclose(capped.loads, default.loads, rtol=0, atol=1e-10)
+    with pytest.raises(InputError, match="tolerances.zero"):
+        Tolerances(zero=0.0)
+    with pytest.raises(InputError, match="tolerances"):
+        follow(prob, CYCLE, tolerances={"zero": 1e-9})
