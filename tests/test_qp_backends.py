@@ -1,4 +1,4 @@
-"""QP backends: formulations of FORMULATION.md §4 against Lemke, and the solvers' known traps."""
+"""QP backends: the formulations of docs/formulation.md §4 against Lemke, and known traps."""
 
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ def force_error(prob, sol, ref) -> float:
 
 def coulomb_violation(prob, lcp, sol) -> float:
     """Coulomb's law checked from the forces alone, with B, A, μ of the problem and the
-    LCP's r (not through M): gaps recomputed, then every condition of FORMULATION.md §1."""
+    LCP's r (not through M): gaps recomputed, then every condition of docs/formulation.md §1."""
     b = lcp.layout
     F = forces(prob, sol)
     q = sol.w[b.q_plus] - sol.w[b.q_minus]
