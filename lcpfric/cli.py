@@ -1,5 +1,5 @@
 """Command line: ``lcpfric backends``, ``lcpfric solve FILE``, ``lcpfric run SCENE``,
-``lcpfric study NAME``.
+``lcpfric study NAME``; every option has its help text and default (``--help``).
 
 Bad arguments exit with a one-line message and status 2.
 """
@@ -31,7 +31,7 @@ def _solve(args) -> int:
     from .io import read_siconos
 
     t0 = time.perf_counter()
-    obj = read_siconos(args.file)
+    obj = read_siconos(args.file, kind=args.kind)
     lcp = obj if hasattr(obj, "M") else obj.lcp()
     t_read = time.perf_counter() - t0
     sol = solve(lcp, args.backend, tol=args.tol)
@@ -100,32 +100,73 @@ def _study(args) -> int:
     return 0
 
 
+def _scene_list() -> str:
+    from .scenes import SCENES
+
+    return "scenes:\n" + "\n".join(f"  {name:10s} {summary}"
+                                     for name, (_, _, summary) in SCENES.items())
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="lcpfric", description=__doc__.splitlines()[0])
-    sub = p.add_subparsers(dest="command", required=True)
-    sub.add_parser("backends", help="list backends and how to install the missing ones")
-    s = sub.add_parser("solve", help="solve a Siconos LCP or fc2d file and print the certificate")
-    s.add_argument("file")
-    s.add_argument("--backend", default="lemke")
-    s.add_argument("--tol", type=float, default=1e-10)
-    r = sub.add_parser("run", help="run a scene (see `lcpfric run --help`)")
-    r.add_argument("scene")
-    r.add_argument("--backend", default="lemke")
-    r.add_argument("--refine", type=int, default=1)
-    r.add_argument("--lambda1", type=float, default=None)
-    r.add_argument("--out", default=None)
-    r.add_argument("--find-reload-threshold", action="store_true")
-    t = sub.add_parser("study", help="run a study of studies/ (resumable; `--list` shows them)")
-    t.add_argument("name", nargs="?")
-    t.add_argument("--list", action="store_true")
+    fmt = argparse.RawDescriptionHelpFormatter
+    p = argparse.ArgumentParser(
+        prog="lcpfric",
+        description="Quasi-static frictional contact as a linear complementarity problem: "
+                    "list the backends, solve a Siconos problem file, run a scene of the "
+                    "paper, or run a study. `lcpfric COMMAND --help` explains each.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub.add_parser("backends", help="list the backends and how to install the missing ones",
+                   description="List the backends, whether each is "
+                   "installed (or the pip extra that brings it) and a summary.")
+    s = sub.add_parser("solve", help="solve a Siconos LCP or fc2d file and print the certificate",
+                       description="Read a Siconos LCP or 2D friction problem file, solve it "
+                       "and print the certificate (and, for a friction problem, the contacts' "
+                       "statuses). Exit status 0: found; 1: not found; 2: bad input.")
+    s.add_argument("file", help="the problem file (e.g. tests/data/siconos/fc2d/...)")
+    s.add_argument("--kind", choices=("lcp", "fc2d"), default=None,
+                   help="the file's kind (default: told from its header and name)")
+    s.add_argument("--backend", default="lemke",
+                   help="a backend of `lcpfric backends` (default: %(default)s)")
+    s.add_argument("--tol", type=float, default=1e-10,
+                   help="the certificate's relative tolerance (default: %(default)g)")
+    r = sub.add_parser("run", help="run a scene of the paper (`lcpfric run --help` lists them)",
+                       formatter_class=fmt, epilog=_scene_list(),
+                       description="Run a scene: build its problem and load history, follow "
+                       "it, print the event table and the comparison with the references, and "
+                       "write the report with its figures.")
+    r.add_argument("scene", help="the scene's name (listed below)")
+    r.add_argument("--backend", default="lemke",
+                   help="the backend every step uses (default: %(default)s)")
+    r.add_argument("--refine", type=int, default=1,
+                   help="split every mesh interval in this many (default: %(default)s, the "
+                        "paper's mesh)")
+    r.add_argument("--lambda1", type=float, default=None,
+                   help="the load amplitude λ₁ of the history 0 → λ₁ → −λ₁ → λ₁ (default: "
+                        "the paper's, 2.353)")
+    r.add_argument("--out", default=None,
+                   help="a directory for report.md and its figures (default: none written)")
+    r.add_argument("--find-reload-threshold", action="store_true",
+                   help="also find, by bisection over λ₁, the amplitude above which reloading "
+                        "slips again (default: off)")
+    t = sub.add_parser("study", help="run a study of studies/ (resumable; `--list` shows them)",
+                       description="Run a study: its cases not yet in the journal, then its "
+                       "table and report. An interrupted study resumes where it stopped.")
+    t.add_argument("name", nargs="?", help="the study's name (default: list them)")
+    t.add_argument("--list", action="store_true", help="list the studies and exit (default: off)")
     t.add_argument("--dir", default=None, help="where the study modules are (default studies/)")
     t.add_argument("--out", default=None, help="default: results/ beside the study module")
-    t.add_argument("--executor", choices=("serial", "processes", "dask"), default="serial")
-    t.add_argument("--workers", type=int, default=None)
-    t.add_argument("--scheduler", default=None, help="a Dask scheduler address")
-    t.add_argument("--time-limit", type=float, default=None, help="seconds per case")
-    t.add_argument("--rerun-failed", action="store_true")
-    t.add_argument("--fresh", action="store_true", help="start over (the old journal is kept)")
+    t.add_argument("--executor", choices=("serial", "processes", "dask"), default="serial",
+                   help="where the cases run (default: %(default)s)")
+    t.add_argument("--workers", type=int, default=None,
+                   help="processes or Dask workers (default: 2)")
+    t.add_argument("--scheduler", default=None,
+                   help="a Dask scheduler address (default: a local cluster)")
+    t.add_argument("--time-limit", type=float, default=None,
+                   help="seconds per case; a case past it is recorded as failed (default: none)")
+    t.add_argument("--rerun-failed", action="store_true",
+                   help="run again the cases recorded as failed (default: off)")
+    t.add_argument("--fresh", action="store_true",
+                   help="start over; the old journal is kept beside (default: off)")
     return p
 
 

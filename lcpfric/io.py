@@ -249,6 +249,9 @@ def _guess_kind(text: str, path: Path) -> str:
         if not re.fullmatch(r"[+-]?\d+", x):
             break
         t.append(int(x))
+    if len(head) < 4 and len(t) == len(head):
+        raise InputError(f"{path}: truncated: the file ends inside its header, after "
+                         f"{len(head)} number(s) {head}")
     fits_lcp = len(t) >= 4 and t[1] in (0, 1, 2) and t[2] == t[3] == t[0]
     fits_fc = len(t) >= 5 and t[0] == 2 and t[2] in (0, 1, 2) and t[3] == t[4] == 2 * t[1]
     if fits_lcp != fits_fc:
@@ -259,7 +262,7 @@ def _guess_kind(text: str, path: Path) -> str:
     if fits_fc and ("fc2d" in hint or "friction" in hint):
         return "fc2d"
     raise InputError(f"{path}: cannot tell an LCP from a 2D friction problem by the header "
-                     f"{head}; pass kind='lcp' or kind='fc2d'")
+                     f"{head}; pass kind='lcp' or kind='fc2d' (on the command line: --kind)")
 
 
 def parse_siconos(path, kind: str | None = None) -> SiconosData:

@@ -17,9 +17,10 @@ from ..errors import InputError
 
 __all__ = ["SCENES", "run_cli"]
 
-#: name → (module, command-line entry point taking the parsed arguments)
-SCENES: dict[str, tuple[str, str]] = {
-    "layer": ("lcpfric.scenes.report", "cli"),
+#: name → (module, command-line entry point taking the parsed arguments, one-line summary)
+SCENES: dict[str, tuple[str, str, str]] = {
+    "layer": ("lcpfric.scenes.report", "cli",
+              "Example 1: a layer pressed on a half-plane under a periodic tangential force"),
 }
 
 
@@ -27,5 +28,5 @@ def run_cli(args) -> int:
     """Run scene ``args.scene`` for ``lcpfric run`` (its exit status)."""
     if args.scene not in SCENES:
         raise InputError(f"scene {args.scene!r} is unknown; known scenes: {sorted(SCENES)}")
-    module, func = SCENES[args.scene]
+    module, func, _ = SCENES[args.scene]
     return getattr(importlib.import_module(module), func)(args)
