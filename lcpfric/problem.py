@@ -99,18 +99,28 @@ def _opt_vector(name, value, n):
 class ContactProblem:
     """2D frictional contact of elastic bodies condensed on k contact pairs (eq. (43)–(44)).
 
+    Signs and symbols are those of docs/formulation.md §1–2: ``P ≥ 0`` compresses a pair,
+    ``S_T`` is the tangential force on body 1 along the pair's tangent ``t``, ``D_n`` the gap
+    and ``D_T`` the slip of body 1 relative to body 2 along ``t`` (a slip opposes ``S_T``).
+
     Parameters (keyword)
     --------------------
     B_nn, B_nt, B_tn, B_tt : (k, k) arrays
-        Contact flexibility blocks (normal/tangential relative displacement per unit force).
+        Contact flexibility blocks (length per force): the normal (``n``) or tangential
+        (``t``) relative displacement of pair i per unit normal or tangential force at pair
+        j; the whole ``B`` must be positive semidefinite.
     mu : float or (k,) array
         Friction coefficient per node, ≥ 0.
     beta : (k,) array
-        Initial normal gaps (negative = initial interference).
+        Initial normal gaps (length; negative = initial interference).
     F_n, F_t : (k,) arrays, optional
-        Load terms of the preload (zero by default).
+        The preload's load terms (length): the normal and tangential relative displacements
+        the external preload produces at the pairs when every contact force is zero
+        (``B·f`` of a nodal load ``f`` for a spring model); zero by default.
     A_n, A_t : (k, m) arrays, optional
         Rigid-body maps: normal/tangential relative displacement per unit rigid-body unknown.
+        ``q`` (length m, in ``Forces.q`` and ``ContactState.q``) is the vector of the
+        rigid-body displacements of the bodies held only by contact, not a per-node value.
     HF : (m,) array, optional
         ``Hᵀ F_ext`` of the preload, defined so that ``A_nᵀP + A_tᵀS_T + HF = 0`` is each
         free body's equilibrium (eq. (35)–(36)); with ``q`` the rigid displacement (contact
