@@ -10,7 +10,8 @@ C&B's −1.4445 … −0.4 and 0.4039 … 1.4391, reload threshold within 2 % of
 every installed backend on the paper mesh and compares its events with Lemke's.
 
 Run: ``lcpfric study layer_convergence [--executor processes]`` (18 cases; 19 s wall
-serially as last measured, on a 2-core machine), or ``python studies/layer_convergence.py [--quick]`` (refine ≤ 2).
+serially as last measured, on a 2-core machine), or
+``python studies/layer_convergence.py [--quick]`` (refine ≤ 2).
 The study engine (:mod:`lcpfric.study`) journals each case as it finishes, so an interrupted
 run resumes and a case that raises is recorded; it writes
 ``studies/results/layer_convergence.{jsonl,csv,md}``. The backend cases stop a backend after
