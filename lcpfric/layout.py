@@ -179,9 +179,6 @@ class Layout:
         """Whether the layout carries the flexibility (an LCP of a ContactProblem)."""
         return self.B is not None
 
-    def _block(self, b: int) -> slice:
-        return self._slices[b]
-
     # the blocks of w, and of z at the same positions (the complementary partners)
     P = D_n = property(lambda self: self._slices[0], doc="Slice of ``P`` (w) / ``D_n`` (z).")
     T_plus = D_T_plus = property(lambda self: self._slices[1],
@@ -228,7 +225,7 @@ class Layout:
         """A readable name such as ``'P[3]'`` or ``'D_T+[0]'`` for index ``i``."""
         names = W_NAMES if of == "w" else Z_NAMES
         for b in range(5):
-            s = self._block(b)
+            s = self._slices[b]
             if s.start <= i < s.stop:
                 return f"{names[b]}[{i - s.start}]"
         raise IndexError(i)

@@ -106,7 +106,7 @@ def rate_solutions(lcp, w, z, g, *, tol: float = DEFAULT.zero,
     counts = allowed.sum(axis=1)
     if np.prod(counts, dtype=float) > max_combinations:
         return None
-    q_sign = lay.forces(w, z).q
+    q_sign = w[lay.q_plus] - w[lay.q_minus]
     first = np.argmax(allowed, axis=1)
     multi = np.flatnonzero(counts > 1)
     if not multi.size:  # nothing degenerate: the one basis the values give (dx left to the caller)
@@ -236,4 +236,4 @@ def active_set(lcp, w, z, g=None, *, tol: float = DEFAULT.zero, scales=None) -> 
             if sols:
                 return ActiveSet(sols[0].basis, deg, tol, branches)
     first = np.argmax(_allowed(lcp, w, z, atol), axis=1)
-    return ActiveSet(lay.basis(first, lay.forces(w, z).q), deg, tol, branches)
+    return ActiveSet(lay.basis(first, w[lay.q_plus] - w[lay.q_minus]), deg, tol, branches)
