@@ -63,6 +63,9 @@ __all__ = ["solve", "settings_names", "check", "Inner"]
 # z), up to the table's max_iter in all (the dedicated backend's limit) or the deadline.
 PROXQP_CHUNK = 15
 _SPARSE = {"osqp", "clarabel", "scs", "highs"}  # solvers that want sparse matrices
+# Solvers that ignore qpsolvers' ``initvals`` (HiGHS warns that it does; Clarabel does when
+# verbose): they are not given a warm start they would not use.
+_COLD = {"highs", "clarabel"}
 _PROXQP_DATA = {"H", "g", "A", "b", "C", "l", "u", "l_box", "u_box", "x"}  # passed by qpsolvers
 
 
@@ -131,7 +134,8 @@ def _osqp_noncvx():
 
 
 class Inner:
-    """One qpsolvers call per solve, the previous ``x`` as ``initvals``."""
+    """One qpsolvers call per solve, the previous ``x`` as ``initvals`` (for a solver that uses
+    them)."""
 
     def __init__(self, qp: QP, eps: float, max_iter: int | None, native: dict):
         native = dict(native)
@@ -204,7 +208,8 @@ class Inner:
             if self.solver == "proxqp":
                 sol, it, out_of_time = self._proxqp(problem, opts, t0 + time_limit)
             else:
-                sol = qpsolvers.solve_problem(problem, self.solver, initvals=self.x, **opts)
+                x0 = None if self.solver in _COLD else self.x
+                sol = qpsolvers.solve_problem(problem, self.solver, initvals=x0, **opts)
         except _rejections() as exc:
             t = time.perf_counter() - t0
             nonconvex = type(exc).__name__ == "OSQPException" and exc == _osqp_noncvx()
