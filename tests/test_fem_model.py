@@ -171,10 +171,15 @@ def test_uniform_pressure_through_an_axisymmetric_contact_is_recovered_exactly()
     prob = built.problem
     sol = lcpfric.solve(prob.lcp(), backend="lemke")
     assert sol.found
-    fields = built.recover(prob.advance(None, sol, 0.0))
+    state = prob.advance(None, sol, 0.0)
+    fields = built.recover(state)
     tr = fields.regions[0]
     assert np.allclose(tr.pressure, p, rtol=1e-10, atol=0)
     assert np.allclose(tr.shear, 0.0, rtol=0, atol=1e-10 * p)
+    cons = built.recover(state, recovery="consistent").regions[0]
+    assert cons.recovery == "consistent"
+    assert np.allclose(cons.pressure, p, rtol=1e-10, atol=0)
+    assert np.allclose(cons.shear, 0.0, rtol=0, atol=1e-10 * p)
     # the ring areas of the half facets beside each node miss p by up to 0.5 % here
     L, ri, ro = np.diff(r), r[:-1], r[1:]
     half = np.zeros(r.size)
@@ -194,3 +199,76 @@ def test_uniform_pressure_through_an_axisymmetric_contact_is_recovered_exactly()
     z = model.bodies["lower"].mesh.p[1]
     assert np.allclose(fields.bodies["lower"].u[:, 1], -p * (z + 1) / E, rtol=0,
                        atol=1e-10 * p / E)
+
+
+def _graded_pair(kind="plane_strain"):
+    """Two blocks on a contact face graded from 0.05 to about 0.4 (growth 1.3)."""
+    x = 1.0 + graded(3.0, 0.05, 1.3)
+    rigid = ("z",) if kind == "axisymmetric" else ("x", "y", "rz")
+    upper = Body("upper", block(x, np.linspace(0.0, 0.5, 3)), 1.0, 0.3, kind=kind,
+                 rigid=rigid)
+    lower = Body("lower", block(x, np.linspace(-1.0, 0.0, 3)), 1.0, 0.3, kind=kind,
+                 supports=[Support("bottom", "xy" if kind == "plane_strain" else "rz")])
+    return ContactModel([upper, lower], [ContactPair("upper", "bottom", "lower", "top")])
+
+
+def test_uniform_pressure_on_a_graded_plane_strain_face_comes_back_uniform():
+    """Both blocks held in x on their sides and the lower one fixed at its bottom: under a
+    uniform pressure p on top the exact state is σ_yy = −p, u_x = 0, which Q1 reproduces, so
+    the contact forces are the nodal forces of a uniform p on the graded face. Each
+    recovery must give p at every node to round-off (1e-10: the condensation's solves)."""
+    p = 0.7
+    x = 1.0 + graded(3.0, 0.05, 1.3)
+    sides = [Support("left", "x"), Support("right", "x")]
+    upper = Body("upper", block(x, np.linspace(0.0, 0.5, 3)), 1.0, 0.3, supports=sides,
+                 rigid=("y",))
+    lower = Body("lower", block(x, np.linspace(-1.0, 0.0, 3)), 1.0, 0.3,
+                 supports=[Support("bottom", "xy"), *sides])
+    model = ContactModel([upper, lower], [ContactPair("upper", "bottom", "lower", "top")])
+    built = model.build(preload=[Pressure("upper", "top", p)])
+    sol = lcpfric.solve(built.problem.lcp(), backend="lemke")
+    assert sol.found
+    state = built.problem.advance(None, sol, 0.0)
+    spacing = np.diff(np.sort(model.regions[0].x[:, 0]))
+    assert spacing.max() / spacing.min() > 5  # the face is graded
+    for how in ("lumped", "consistent"):
+        tr = built.recover(state, recovery=how).regions[0]
+        assert np.allclose(tr.pressure, p, rtol=1e-10, atol=0), how
+        assert np.abs(tr.shear).max() < 1e-10 * p, how
+
+
+@pytest.mark.parametrize("kind", ["plane_strain", "axisymmetric"])
+def test_consistent_recovery_is_exact_for_a_linear_traction(kind):
+    """Nodal forces of a traction linear along the face (``f = M t``, M the face's mass
+    matrix ∫ φ_i φ_j dΓ, here checked against the load the library's own Traction assembles)
+    come back as t by the consistent recovery, and the lumped one is off by O(h) where the
+    spacing changes (measured: a few per cent of the slope times the spacing)."""
+    from lcpfric.fem import tractions
+
+    model = _graded_pair(kind)
+    reg = model.regions[0]
+    s = reg.x[:, 0]
+    t = 2.0 + 0.5 * s
+    f = reg.mass @ t
+    # the same forces from a hand-written assembly: ∫ t φ_i w ds per facet, two-point Gauss
+    o = np.argsort(s)
+    xs = s[o]
+    ref = np.zeros(xs.size)
+    for e in range(xs.size - 1):
+        h = xs[e + 1] - xs[e]
+        for g in (0.5 - 0.5 / np.sqrt(3), 0.5 + 0.5 / np.sqrt(3)):
+            xg = xs[e] + g * h
+            w = 2 * np.pi * xg if kind == "axisymmetric" else 1.0
+            tg = 2.0 + 0.5 * xg
+            ref[e] += 0.5 * h * tg * (1 - g) * w
+            ref[e + 1] += 0.5 * h * tg * g * w
+    assert np.allclose(f[o], ref, rtol=1e-12, atol=0)
+    (cons,) = tractions(reg, f, recovery="consistent")
+    assert np.allclose(cons, t, rtol=1e-12, atol=0)
+    (lump,) = tractions(reg, f, recovery="lumped")
+    h = np.diff(xs)
+    inner = np.abs(lump[o] - t[o])[1:-1]
+    assert inner.max() > 1e-4 * t.max()  # not exact where the spacing grows
+    assert inner.max() < 0.5 * 0.5 * h.max()  # but within half a slope × spacing
+    with pytest.raises(InputError, match="recovery"):
+        tractions(reg, f, recovery="smooth")

@@ -40,7 +40,7 @@ from .body import Body, NodalForce, Pressure, RigidForce, Support, Traction  # n
 from .condense import Condensed, condense  # noqa: E402
 from .contact import ContactPair, PairGeometry, pair_nodes  # noqa: E402
 from .elasticity import LAWS, Axisymmetric, Law, PlaneStrain  # noqa: E402
-from .fields import BodyField, Fields, RegionTraction, export_vtu, recover  # noqa: E402
+from .fields import RECOVERIES, BodyField, Fields, RegionTraction, export_vtu, recover, tractions  # noqa: E402  # noqa: E402
 from .meshes import block, graded, refined_line  # noqa: E402
 from .model import Built, ContactModel, Loading, LoadPattern, PatternTerms  # noqa: E402
 
@@ -67,6 +67,8 @@ __all__ = [
     "LAWS",
     "block",
     "graded",
+    "tractions",
+    "RECOVERIES",
     "refined_line",
     "recover",
     "export_vtu",

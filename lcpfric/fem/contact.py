@@ -65,7 +65,9 @@ class PairGeometry:
     """The matched nodes of one region: contactor nodes ``a``, target nodes ``b``, normal
     ``n`` and tangent ``t`` per pair, initial gap ``beta``, contactor positions ``x`` and the
     tributary ``measure`` of each contactor node, ``∫ φ dΓ`` over the contact face (the
-    law's ``ring`` form: half the adjacent facets' length; axisymmetric ``∫ 2πr φ ds``)."""
+    law's ``ring`` form: half the adjacent facets' length; axisymmetric ``∫ 2πr φ ds``), and
+    ``mass``, the contact face's mass matrix ``∫ φ_i φ_j dΓ`` on the contactor nodes (sparse,
+    in the order of ``a``; its row sums are ``measure``)."""
 
     pair: ContactPair
     a: np.ndarray
@@ -75,6 +77,7 @@ class PairGeometry:
     beta: np.ndarray
     x: np.ndarray
     measure: np.ndarray
+    mass: object
 
 
 @LinearForm
@@ -128,5 +131,7 @@ def pair_nodes(body1: Body, body2: Body, pair: ContactPair) -> PairGeometry:
     n, t = n_b[:, j].T, t_b[:, j].T
     beta = np.einsum("ij,ij->i", n, (xb[:, j] - xa).T)
     measure = body1.boundary_integral(body1.law.ring(), pair.contactor_boundary)[a_nodes, 0]
+    d = body1.dofs[a_nodes, 0]
+    mass = asm(body1.law.ring_mass(), body1.facet_basis(pair.contactor_boundary)).tocsr()
     return PairGeometry(pair=pair, a=a_nodes, b=b_nodes[j], n=n, t=t, beta=beta, x=xa.T,
-                        measure=measure)
+                        measure=measure, mass=mass[d][:, d].tocsc())

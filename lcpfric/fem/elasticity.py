@@ -94,6 +94,16 @@ class Law:
 
         return form
 
+    def ring_mass(self) -> BilinearForm:
+        """``∫ φ_i φ_j dΓ`` on the first component: the boundary mass matrix whose row sums
+        are :meth:`ring`'s measures (the consistent traction recovery inverts it)."""
+
+        @BilinearForm
+        def form(u, v, w):
+            return u[0] * v[0] * self.weight(w.x)
+
+        return form
+
     def ring(self) -> LinearForm:
         """``∫ φ dΓ`` on the first component: each node's tributary measure (length; ring
         area in axisymmetry), the load a uniform unit pressure puts on it."""

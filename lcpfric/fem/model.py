@@ -91,9 +91,10 @@ class Built:
     problem: ContactProblem
     loading: Loading
 
-    def recover(self, state, load: float | None = None) -> fields.Fields:
+    def recover(self, state, load: float | None = None, *,
+                recovery: str = "lumped") -> fields.Fields:
         """The fields of every body at ``state`` (:meth:`ContactModel.recover`)."""
-        return self.model.recover(state, self.loading, load)
+        return self.model.recover(state, self.loading, load, recovery=recovery)
 
     def export_vtu(self, result: fields.Fields, prefix: str) -> list[str]:
         """One VTU file per body (:func:`lcpfric.fem.fields.export_vtu`)."""
@@ -256,8 +257,10 @@ class ContactModel:
         return self.build(preload, scaled, name=name).problem
 
     # ------------------------------------------------------------------ recovery
-    def recover(self, state, loading: Loading, load: float | None = None) -> fields.Fields:
+    def recover(self, state, loading: Loading, load: float | None = None, *,
+                recovery: str = "lumped") -> fields.Fields:
         """The fields of every body at ``state`` (a :class:`~lcpfric.ContactState`) under
         ``loading`` (:meth:`loading`, or :attr:`Built.loading`); ``load`` defaults to
-        ``state.load`` (:func:`lcpfric.fem.fields.recover`)."""
-        return fields.recover(self, state, loading, load)
+        ``state.load``; the contact tractions by ``recovery``, ``"lumped"`` or
+        ``"consistent"`` (:func:`lcpfric.fem.fields.tractions`)."""
+        return fields.recover(self, state, loading, load, recovery=recovery)
