@@ -61,6 +61,8 @@ def _check_run_args(args) -> None:
         raise InputError(f"--refine: must be an integer ≥ 1, got {args.refine}")
     if args.lambda1 is not None and not (math.isfinite(args.lambda1) and args.lambda1 > 0):
         raise InputError(f"--lambda1: must be a finite number > 0, got {args.lambda1}")
+    if args.converged is not None and args.converged < 0:
+        raise InputError(f"--converged: must be an integer ≥ 0, got {args.converged}")
     require_backend(args.backend, "--backend")
     if args.out is not None:
         try:
@@ -145,6 +147,14 @@ def _parser() -> argparse.ArgumentParser:
                         "the paper's, 2.353)")
     r.add_argument("--out", default=None,
                    help="a directory for report.md and its figures (default: none written)")
+    r.add_argument("--recovery", choices=("lumped", "consistent"), default="lumped",
+                   help="how the report's tractions are recovered from the nodal contact "
+                        "forces: force / tributary length, or the L2 projection (default: "
+                        "%(default)s)")
+    r.add_argument("--converged", type=int, default=None, metavar="REFINE",
+                   help="the refine of the mesh-converged tractions drawn over the report's; "
+                        "0: none (default: the committed ones of refine 8 where they are of "
+                        "the same scene and history, else refine 8 is run)")
     r.add_argument("--find-reload-threshold", action="store_true",
                    help="also find, by bisection over λ₁, the amplitude above which reloading "
                         "slips again (default: off)")

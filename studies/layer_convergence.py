@@ -70,10 +70,17 @@ def one(case: dict) -> dict:
                 quads_layer=sc.quads[0], quads_half=sc.quads[1],
                 half_length=p["half_length"], block=p["block"],
                 first_slip=res.first_slip, back_slip=res.back_slip,
-                A_lo=res.zone_A[0], A_hi=res.zone_A[1], B_lo=res.zone_B[0], B_hi=res.zone_B[1],
+                A_lo=_one(res.zones_A)[0], A_hi=_one(res.zones_A)[1],
+                B_lo=_one(res.zones_B)[0], B_hi=_one(res.zones_B)[1],
                 reload_slip=res.reload_slip, threshold=thr, trials=len(trials),
                 steps=" ".join(map(str, res.steps)), build_s=t1 - t0, history_s=t2 - t1,
                 threshold_s=t3 - t2)
+
+
+def _one(zones):
+    """The one slip zone at A or B (C&B's solution has one: a mesh that gives several is not
+    what this table compares), else NaN ends."""
+    return zones[0] if len(zones) == 1 else (float("nan"), float("nan"))
 
 
 BACKEND_SECONDS = 120  # per backend; the slowest that finishes takes about 1 s

@@ -146,7 +146,7 @@ def test_fixed_increments_see_the_slip():
         step = layer.LAMBDA1 / n
         assert res.first_slip is not None
         assert exact - step - 1e-9 <= res.first_slip <= exact + 1e-9
-        assert res.zone_A is not None and res.back_slip is not None
+        assert res.zones_A and res.back_slip is not None
 
 
 # 8 ------------------------------------------------------------------------------------

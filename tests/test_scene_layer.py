@@ -14,7 +14,19 @@ from lcpfric.cli import main
 from lcpfric.errors import InputError
 from lcpfric.layout import NodeStatus
 from lcpfric.scenes import SCENES
-from lcpfric.scenes.layer import COMNINOU_BARBER, PAPER, layer, reload_threshold, run
+from lcpfric.scenes.layer import (
+    COMNINOU_BARBER,
+    LAMBDA1,
+    PAPER,
+    converged,
+    layer,
+    reference,
+    reload_threshold,
+    run,
+    slip_zones,
+    tractions,
+    write_converged,
+)
 from lcpfric.scenes.report import backend_rows, comparison_rows, event_rows
 from lcpfric.testing import time_limit
 
@@ -134,8 +146,10 @@ def test_event_sequence_has_the_papers_character(refined):
     assert res.reload_slip is None and not _slip_nodes(res, 2)
     # slip zones at A and B within a spacing (a/4 at refine 1) of C&B's
     h = 0.25 / sc.params["refine"]
-    assert np.allclose(res.zone_A, COMNINOU_BARBER["zone_A"], atol=h)
-    assert np.allclose(res.zone_B, COMNINOU_BARBER["zone_B"], atol=h)
+    (zone_A,), (zone_B,) = res.zones_A, res.zones_B  # one slip zone at each
+    assert np.allclose(zone_A, COMNINOU_BARBER["zone_A"], atol=h)
+    assert np.allclose(zone_B, COMNINOU_BARBER["zone_B"], atol=h)
+    assert res.zones_C == ()
 
 
 def test_paper_mesh_matches_the_papers_event_loads(paper):
@@ -171,6 +185,108 @@ def test_tables(paper):
     assert comp["reload threshold λ₁"]["Comninou & Barber"] == 3.1
 
 
+def test_references_apply_only_where_they_hold():
+    # the slip zones and the back-slip onset are for λ₁ = 2.353 only
+    assert reference(COMNINOU_BARBER, "zone_A", LAMBDA1) == COMNINOU_BARBER["zone_A"]
+    assert reference(COMNINOU_BARBER, "zone_A", 3.5) is None
+    assert reference(PAPER, "back_slip", 3.5) is None
+    assert reference(COMNINOU_BARBER, "back_slip", LAMBDA1) is None  # C&B give none
+    # the first slip wherever loading reaches it; the threshold always
+    assert reference(PAPER, "first_slip", 3.5) == PAPER["first_slip"]
+    assert reference(PAPER, "first_slip", 1.5) is None
+    assert reference(PAPER, "reload_threshold", 1.5) == PAPER["reload_threshold"]
+    # slip on reloading: none below each source's own threshold
+    assert reference(PAPER, "reload_slip", 3.0) == "none"
+    assert reference(PAPER, "reload_slip", 3.06) == "slips"
+    assert reference(COMNINOU_BARBER, "reload_slip", 3.06) == "none"
+
+
+def _groups(x, status):
+    """Runs of neighbouring nodes (in x) with the same slip status, as node-x lists."""
+    order = np.argsort(x)
+    out, prev = [], None
+    for i in order:
+        st = status[i]
+        slipping = st in (NodeStatus.SLIP_PLUS, NodeStatus.SLIP_MINUS)
+        if slipping and st is prev:
+            out[-1].append(x[i])
+        elif slipping:
+            out.append([x[i]])
+        prev = st if slipping else None
+    return out
+
+
+def test_disjoint_slip_zones_are_listed_separately_and_not_compared():
+    """At λ₁ = 3.5 unloading ends with two separate slip zones (one each side of the load):
+    the table lists each (each end within half a spacing of its outermost slipping node) and
+    compares none with the references for λ₁ = 2.353."""
+    sc = layer(lambda1=3.5)
+    res = run(sc, lambda1=3.5)
+    last_B = [s for s in res.path.steps if s.segment == 1][-1]
+    groups = _groups(sc.x, last_B.status)
+    assert len(groups) == 2 and max(groups[0]) < 0 < min(groups[1])
+    assert len(res.zones_B) == len(groups)
+    spacing = np.diff(np.sort(sc.x))
+    for (lo, hi), g in zip(res.zones_B, groups, strict=True):
+        assert 0 < min(g) - lo <= 0.5 * spacing.max() + 1e-12 or lo == sc.x.min()
+        assert 0 < hi - max(g) <= 0.5 * spacing.max() + 1e-12 or hi == sc.x.max()
+    rows = {r["quantity"]: r for r in comparison_rows(res)}
+    zone_row = rows["back-slip zones x/a at B"]
+    assert zone_row["this run"] == res.zones_B
+    assert str(zone_row["paper"]).startswith("—") and str(zone_row["Comninou & Barber"]
+                                                         ).startswith("—")
+    assert rows["first slip λ (loading)"]["paper"] == PAPER["first_slip"]  # reached at 3.5
+    printed = event_rows(res)
+    assert printed  # the events the zones come from are in the table
+    assert slip_zones(sc.x, last_B.status) == res.zones_B
+
+
+def test_committed_converged_tractions_are_reproduced_and_of_the_right_scene(tmp_path):
+    """The committed tractions at A, B, C: of the paper's scene only, and equal to a fresh
+    run of the mesh they name. That run (305 nodes) takes several seconds, so the fresh one
+    here is refine 2, written by the same function and read back: the reader gives the
+    writer's numbers (to the 10 digits written) and recognises whose scene they are."""
+    sc = layer()
+    mine = converged(sc.params)
+    assert mine is not None and mine.refine == 8 and mine.nodes == 38 * 8 + 1
+    assert mine.loads == (LAMBDA1, -LAMBDA1, LAMBDA1)
+    assert converged(dict(sc.params, lambda1=3.5)) is None
+    assert converged(dict(sc.params, mu=0.3)) is None
+    fn = write_converged(str(tmp_path / "c.csv"), refine=2)
+    back = converged(sc.params, path=fn)
+    fresh = tractions(run(layer(refine=2)))
+    assert back.refine == 2
+    assert np.allclose(back.x, fresh.x, rtol=1e-9, atol=1e-12)
+    assert np.allclose(back.p, fresh.p, rtol=1e-9, atol=1e-12)
+    assert np.allclose(back.q, fresh.q, rtol=1e-9, atol=1e-12)
+    # the committed tractions equilibrate the load: the layer is held by the interface only,
+    # so ∫ q dx = λ P₀ a and ∫ p dx = P₀ · 2 · half_length · a at each of A, B, C (with the
+    # lumped recovery the trapezoidal rule over the nodes is exactly Σ force); 1e-9: the
+    # 10 digits written
+    L = 2 * sc.params["half_length"]
+    for j, lam in enumerate(mine.loads):
+        assert np.trapezoid(mine.q[j], mine.x) == pytest.approx(lam, rel=1e-9)
+        assert np.trapezoid(mine.p[j], mine.x) == pytest.approx(L, rel=1e-9)
+    # and are near the refine-2 ones where both are smooth (2a ≤ |x| ≤ 8a, away from the
+    # load and from the layer's ends): 0.01 P₀ (measured 0.002)
+    mid = (np.abs(fresh.x) >= 2) & (np.abs(fresh.x) <= 8)
+    for j in range(3):
+        assert np.allclose(np.interp(fresh.x[mid], mine.x, mine.q[j]), fresh.q[j][mid],
+                           atol=0.01)
+
+
+@pytest.mark.slow
+def test_committed_converged_tractions_match_a_fresh_run(tmp_path):
+    """The committed file is what :func:`write_converged` writes now (10 digits written;
+    Lemke's answers are exact to round-off, so 1e-8 relative leaves the last digits)."""
+    fn = write_converged(str(tmp_path / "c.csv"))
+    sc = layer()
+    for how in ("lumped", "consistent"):
+        a, b = converged(sc.params, how), converged(sc.params, how, path=fn)
+        for f in ("x", "p", "q"):
+            assert np.allclose(getattr(a, f), getattr(b, f), rtol=1e-8, atol=1e-10), (how, f)
+
+
 # ------------------------------------------------------------------------------ backends
 # QP backends at high accuracy, certified at the tolerances of tests/tolerances.py; the
 # accepted distance of the event loads from Lemke's (tolerance.dlambda) and the measured
@@ -203,6 +319,43 @@ def test_cli_writes_the_report(tmp_path, capsys):
     text = (out / "report.md").read_text(encoding="utf-8")
     for fn in ("pressure.png", "shear.png", "slip_zones.png"):
         assert f"({fn})" in text
+    first = text.split("## Comparison")[0]  # the symbols are defined before any result
+    for symbol in ("**a**", "**P₀**", "**λ**", "Q = λ P₀ a"):
+        assert symbol in first, symbol
+    assert "305 contact nodes" in text  # the committed converged tractions are drawn
+    assert "for λ₁ = 2.353, drawn and compared" in first
+
+
+def test_cli_report_of_another_amplitude_compares_only_what_applies(tmp_path, capsys):
+    out = tmp_path / "layer"
+    argv = ["run", "layer", "--lambda1", "3.5", "--converged", "2", "--out", str(out)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    zones = next(ln for ln in printed.splitlines() if ln.startswith("| back-slip zones"))
+    assert zones.count("…") == 2 and zones.count("; ") == 1  # two zones, no reference
+    assert "— (for λ₁ = 2.353)" in zones
+    text = (out / "report.md").read_text(encoding="utf-8")
+    assert "is not the paper's 2.353" in text
+    assert "77 contact nodes" in text  # the overlay of --converged 2, run for this history
+
+
+def test_figures_draw_the_published_zones_only_at_their_amplitude():
+    from matplotlib.figure import Figure
+
+    from lcpfric.scenes.layer_figures import _published_onsets, _published_zones
+
+    def drawn(fn, *args):
+        ax = Figure().subplots()
+        out = fn(ax, *args)
+        return len(ax.patches) + len(ax.lines), out
+
+    assert drawn(_published_zones, 0, LAMBDA1)[0] == 3  # C&B band + the paper's two ends
+    assert drawn(_published_zones, 1, LAMBDA1)[0] == 3
+    assert drawn(_published_zones, 2, LAMBDA1)[0] == 0  # no published zone at C
+    assert drawn(_published_zones, 0, 3.5)[0] == 0
+    n, labels = drawn(_published_onsets, 0, 3.5)  # the first slip applies at any λ₁ > 2.054
+    assert n == 2 and len(labels) == 2
+    assert drawn(_published_onsets, 1, 3.5)[0] == 0  # the back-slip onset only at 2.353
 
 
 @pytest.mark.parametrize("argv, words", [

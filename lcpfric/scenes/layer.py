@@ -49,10 +49,12 @@ Modelling choices, and why:
 from __future__ import annotations
 
 import contextlib
+import json
+import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .. import fem
 from ..errors import InputError
@@ -61,15 +63,42 @@ from ..problem import ContactProblem
 from ..stepping import LoadHistory
 
 __all__ = ["LayerScene", "LayerResult", "layer", "run", "summarize", "reload_threshold",
-           "LAMBDA1", "PAPER", "COMNINOU_BARBER"]
+           "slip_zones", "reference", "Tractions", "tractions", "converged", "write_converged",
+           "LAMBDA1", "PAPER", "COMNINOU_BARBER", "DEPENDS", "CONVERGED_REFINE"]
 
 LAMBDA1 = 2.353  # paper §4, Example 1
-#: Published values (paper §4 Example 1; Comninou & Barber 1983 as quoted there).
+#: Published values for λ₁ = 2.353 (the paper's own FE results, §4 Example 1), λ in units of
+#: P₀a and x in a; the paper found no slip on reloading to λ₁. :func:`reference` says which
+#: of them apply to a history of another amplitude.
 PAPER = dict(first_slip=2.054, zone_A=(-1.5, -0.5), back_slip=-2.057, zone_B=(0.5, 1.5),
-             reload_slip=None, reload_threshold=3.051)
-COMNINOU_BARBER = dict(first_slip=2.03, zone_A=(-1.4445, -0.4), back_slip=None,
-                       zone_B=(0.4039, 1.4391), reload_slip="none (threshold 3.1 > λ₁)",
+             reload_threshold=3.051)
+#: Comninou & Barber (1983), the closed form for an infinite layer, as the paper quotes it.
+COMNINOU_BARBER = dict(first_slip=2.03, zone_A=(-1.4445, -0.4), zone_B=(0.4039, 1.4391),
                        reload_threshold=3.1)
+#: What each reference depends on: the history's amplitude λ₁ (``"lambda1"``: a value
+#: holds at λ₁ = 2.353 only), nothing but reaching it on loading (``"reached"``), nothing
+#: (``"none"``: the threshold is a property of the layer, not of one history).
+DEPENDS = dict(first_slip="reached", zone_A="lambda1", back_slip="lambda1", zone_B="lambda1",
+               reload_threshold="none")
+
+
+def reference(source: dict, key: str, lambda1: float):
+    """What ``source`` (:data:`PAPER` or :data:`COMNINOU_BARBER`) says about ``key`` for
+    the history ``0 → λ₁ → −λ₁ → λ₁`` with ``λ₁ = lambda1``, or None where it says nothing
+    that applies: the slip zones and the back-slip onset hold at λ₁ = 2.353 only, the first
+    slip wherever loading reaches it, the reload threshold always; ``"reload_slip"`` is
+    ``"none"`` below the source's threshold and ``"slips"`` above it."""
+    if key == "reload_slip":
+        return "none" if lambda1 < source["reload_threshold"] else "slips"
+    if key not in source:
+        return None
+    v, rule = source[key], DEPENDS[key]
+    if rule == "lambda1" and not math.isclose(lambda1, LAMBDA1, rel_tol=1e-9):
+        return None
+    if rule == "reached" and lambda1 < v:
+        return None
+    return v
+
 
 _ZONE, _H, _OUTER, _GROWTH = 2.0, 0.25, 11, 1.3  # in units of a; see the module docstring
 
@@ -98,10 +127,12 @@ class LayerScene:
 
 
 def _outer_growth(length: float, h: float, n: int) -> float:
-    """The growth g with ``h g + h g² + … + h gⁿ = length`` (g = 1 when ``n h ≥ length``)."""
+    """The growth g with ``h g + h g² + … + h gⁿ = length`` (g = 1 when ``n h ≥ length``):
+    the one positive root of that polynomial (its coefficients change sign once)."""
     if n * h >= length:
         return 1.0
-    return brentq(lambda g: h * g * (g**n - 1) / (g - 1) - length, 1.0 + 1e-12, 10.0)
+    roots = np.roots(np.r_[np.full(n, h), -length])  # h gⁿ + … + h g − length
+    return float(max(r.real for r in roots if abs(r.imag) < 1e-9 and r.real > 0))
 
 
 def _split(s: np.ndarray, n: int) -> np.ndarray:
@@ -186,14 +217,17 @@ def layer(*, refine: int = 1, lambda1: float = LAMBDA1, mu: float = 0.5, E: floa
 
 
 # ----------------------------------------------------------------------------- results
+Zone = tuple[float, float]
+
+
 @dataclass(frozen=True, eq=False)
 class LayerResult:
     """What the paper reports about one followed history (λ in units of ``P₀a``, x in ``a``).
 
     ``first_slip``: λ at which slip starts on loading; ``back_slip``: on unloading;
-    ``reload_slip``: on reloading (None: no slip). ``zone_A/B/C``: the slip zone ``(x₁, x₂)``
-    during the last step before A, B and C (None: no slip), each end midway between the
-    outermost slipping node and its sticking neighbour (so within half a spacing).
+    ``reload_slip``: on reloading (None: no slip). ``zones_A/B/C``: the slip zones
+    ``((x₁, x₂), …)`` in increasing x during the last step before A, B and C (empty: no
+    slip), each as :func:`slip_zones` gives them.
     """
 
     scene: LayerScene
@@ -201,11 +235,16 @@ class LayerResult:
     first_slip: float | None
     back_slip: float | None
     reload_slip: float | None
-    zone_A: tuple[float, float] | None
-    zone_B: tuple[float, float] | None
-    zone_C: tuple[float, float] | None
+    zones_A: tuple[Zone, ...]
+    zones_B: tuple[Zone, ...]
+    zones_C: tuple[Zone, ...]
     steps: tuple[int, ...]
     time: float
+
+    @property
+    def lambda1(self) -> float:
+        """The amplitude λ₁ of the history followed."""
+        return float(self.path.history.knots[1])
 
 
 def _slipping(step) -> np.ndarray:
@@ -221,17 +260,38 @@ def _onset(path, seg: int) -> float | None:
     return None
 
 
-def _zone(x: np.ndarray, path, seg: int) -> tuple[float, float] | None:
-    last = [s for s in path.steps if s.segment == seg][-1]
-    slip = _slipping(last)
-    if not slip.any():
-        return None
+def slip_zones(x: np.ndarray, status) -> tuple[Zone, ...]:
+    """The slip zones of one step: each run of neighbouring nodes (in ``x``) that slip the
+    same way, as ``(x₁, x₂)`` with each end midway between the run's outermost node and its
+    neighbour that does not slip that way (so within half a spacing; an end node of the
+    interface is its own end), in increasing x.
+
+    >>> S, P, M = NodeStatus.STICK, NodeStatus.SLIP_PLUS, NodeStatus.SLIP_MINUS
+    >>> slip_zones(np.arange(6.0), [S, P, P, S, M, S])
+    ((0.5, 2.5), (3.5, 4.5))
+    >>> slip_zones(np.arange(3.0), [S, S, S])
+    ()
+    """
     order = np.argsort(x)
-    xs, ss = x[order], slip[order]
-    i, j = np.flatnonzero(ss)[[0, -1]]
-    lo = 0.5 * (xs[i] + xs[i - 1]) if i > 0 else xs[i]
-    hi = 0.5 * (xs[j] + xs[j + 1]) if j + 1 < xs.size else xs[j]
-    return float(lo), float(hi)
+    xs = np.asarray(x, dtype=float)[order]
+    st = [status[i] for i in order]
+    zones, i, n = [], 0, len(st)
+    while i < n:
+        if st[i] not in (NodeStatus.SLIP_PLUS, NodeStatus.SLIP_MINUS):
+            i += 1
+            continue
+        j = i
+        while j + 1 < n and st[j + 1] is st[i]:
+            j += 1
+        lo = 0.5 * (xs[i] + xs[i - 1]) if i > 0 else xs[i]
+        hi = 0.5 * (xs[j] + xs[j + 1]) if j + 1 < n else xs[j]
+        zones.append((float(lo), float(hi)))
+        i = j + 1
+    return tuple(zones)
+
+
+def _zones(x: np.ndarray, path, seg: int) -> tuple[Zone, ...]:
+    return slip_zones(x, [s for s in path.steps if s.segment == seg][-1].status)
 
 
 def summarize(scene: LayerScene, path) -> LayerResult:
@@ -239,8 +299,8 @@ def summarize(scene: LayerScene, path) -> LayerResult:
     n = len(path.history.segments)
     return LayerResult(
         scene=scene, path=path, first_slip=_onset(path, 0), back_slip=_onset(path, 1),
-        reload_slip=_onset(path, 2), zone_A=_zone(scene.x, path, 0),
-        zone_B=_zone(scene.x, path, 1), zone_C=_zone(scene.x, path, 2),
+        reload_slip=_onset(path, 2), zones_A=_zones(scene.x, path, 0),
+        zones_B=_zones(scene.x, path, 1), zones_C=_zones(scene.x, path, 2),
         steps=tuple(sum(1 for s in path.steps if s.segment == j) for j in range(n)),
         time=float(sum(s.solve_time for s in path.steps)))
 
@@ -300,3 +360,99 @@ def reload_threshold(scene: LayerScene, backend="lemke", *, lo: float | None = N
         mid = 0.5 * (lo + hi)
         lo, hi = (lo, mid) if slips(mid) else (mid, hi)
     return hi, trials
+
+
+# --------------------------------------------------------------------------- tractions
+POINTS = ("A", "B", "C")
+SEGMENTS = ("loading 0 → A", "unloading A → B", "reloading B → C")
+#: The mesh of the committed converged tractions (305 contact nodes; halving the spacing from
+#: there moves the first slip by 0.2 %, studies/results/layer_convergence.md).
+CONVERGED_REFINE = 8
+_CONVERGED = os.path.join(os.path.dirname(__file__), "data", "layer_converged.csv")
+_RECOVERIES = ("lumped", "consistent")
+
+
+@dataclass(frozen=True, eq=False)
+class Tractions:
+    """The interface tractions at A, B and C of one history: ``p[j]`` the pressure and
+    ``q[j]`` the shear the layer exerts on the half-plane (positive along ``Q``), both in
+    units of P₀, at the nodes ``x`` (in a, increasing) at the load ``loads[j]`` (j = A, B,
+    C), recovered from the nodal forces by ``recovery`` (:func:`lcpfric.fem.tractions`), on
+    the mesh ``refine``."""
+
+    refine: int
+    loads: tuple[float, ...]
+    x: np.ndarray
+    p: np.ndarray
+    q: np.ndarray
+    recovery: str
+
+    @property
+    def nodes(self) -> int:
+        return self.x.size
+
+
+def _ends(path):
+    return [[s for s in path.steps if s.segment == j][-1] for j in range(3)]
+
+
+def tractions(result: LayerResult, recovery: str = "lumped") -> Tractions:
+    """The tractions of ``result`` at A, B and C (:class:`Tractions`)."""
+    from ..fem import tractions as recover
+
+    sc = result.scene
+    region = sc.built.model.regions[0]
+    order = np.argsort(sc.x)
+    p, q, loads = [], [], []
+    for st in _ends(result.path):
+        pj, sj = recover(region, st.P, st.S_T, recovery=recovery)
+        p.append(pj[order] / sc.P0)
+        q.append(-sj[order] / sc.P0)
+        loads.append(float(st.load))
+    return Tractions(refine=sc.params["refine"], loads=tuple(loads), x=sc.x[order],
+                     p=np.array(p), q=np.array(q), recovery=recovery)
+
+
+def _same_model(a: dict, b: dict) -> bool:
+    keys = set(a) - {"refine"}
+    return keys == set(b) - {"refine"} and all(math.isclose(a[k], b[k], rel_tol=1e-12)
+                                               for k in keys)
+
+
+def converged(params: dict, recovery: str = "lumped", path: str = _CONVERGED):
+    """The committed tractions at A, B and C on the mesh :data:`CONVERGED_REFINE` of the
+    scene with ``params`` (a :attr:`LayerScene.params`), or None when the committed ones
+    are of another scene (another λ₁, μ, material or size); :func:`write_converged` made
+    them (``tests/test_scene_layer.py`` checks that it still does)."""
+    if recovery not in _RECOVERIES:
+        raise InputError(f"recovery: must be one of {_RECOVERIES}, got {recovery!r}")
+    with open(path, encoding="utf-8") as f:
+        head = json.loads(f.readline().lstrip("# "))
+    if not _same_model(head["params"], params):
+        return None
+    data = np.loadtxt(path, delimiter=",", skiprows=2)
+    c = 1 + 6 * _RECOVERIES.index(recovery)
+    return Tractions(refine=head["params"]["refine"], loads=tuple(head["loads"]),
+                     x=data[:, 0], p=data[:, c:c + 6:2].T, q=data[:, c + 1:c + 6:2].T,
+                     recovery=recovery)
+
+
+def write_converged(path: str = _CONVERGED, refine: int = CONVERGED_REFINE, **params) -> str:
+    """Follow the history on the mesh ``refine`` (the scene's other parameters from
+    ``params``, default the paper's) with Lemke and write the tractions at A, B, C by both
+    recoveries to ``path`` (what :func:`converged` reads). Returns ``path``."""
+    res = run(layer(refine=refine, **params))
+    cols, names = [None], ["x/a"]
+    for how in _RECOVERIES:
+        tr = tractions(res, how)
+        cols[0] = tr.x
+        for j, pt in enumerate(POINTS):
+            cols += [tr.p[j], tr.q[j]]
+            names += [f"p/P0 at {pt} ({how})", f"q/P0 at {pt} ({how})"]
+    head = dict(params=res.scene.params, loads=tr.loads, nodes=int(tr.nodes),
+                made_by="lcpfric.scenes.layer.write_converged (backend lemke)")
+    with open(path, "w", encoding="utf-8") as f:
+        f.write("# " + json.dumps(head) + "\n")
+        f.write(",".join(names) + "\n")
+        np.savetxt(f, np.column_stack(cols), delimiter=",", fmt="%.10g")
+    return path

@@ -1,16 +1,16 @@
-"""Tables, figures and the markdown report of Example 1 (the layer on a half-plane).
+"""Tables and the markdown report of Example 1 (the layer on a half-plane).
 
 * :func:`event_rows`: one row per status change along the history (λ, segment, node x/a).
-* :func:`comparison_rows`: this run against the paper and Comninou & Barber (1983).
+* :func:`comparison_rows`: this run against the paper and Comninou & Barber (1983), each
+  slip zone separately and each reference only where it applies.
 * :func:`backend_rows`: the event loads of other backends against Lemke's.
-* :func:`traction_figures`: normal pressure and shear traction along the interface at A, B
-  and C (the paper's Figs 8–9), with ``±μp`` drawn for reference.
-* :func:`slip_zone_figure`: the slip zones against λ through the history.
-* :func:`write_report`: the figures and a markdown report linking them.
+* :func:`write_report`: the figures (:mod:`lcpfric.scenes.layer_figures`) and a markdown
+  report that defines its symbols and links them.
 
 Signs: ``S_T`` is the friction force on the layer along +x (:mod:`lcpfric.fem.contact`);
-the shear traction drawn is the one the layer exerts on the half-plane, ``q = −S_T/ℓ``
-(ℓ the node's tributary length), positive along the load ``Q``; ``p = P/ℓ``.
+the shear traction reported is the one the layer exerts on the half-plane, ``q = −S_T/ℓ``
+(ℓ the node's tributary length, or the consistent recovery), positive along the load ``Q``;
+``p = P/ℓ``.
 """
 
 from __future__ import annotations
@@ -19,20 +19,28 @@ import os
 
 import numpy as np
 
-from ..optional import require
 from ..stepping import EventKind
-from .layer import COMNINOU_BARBER, PAPER, LayerResult
+from .layer import (
+    COMNINOU_BARBER,
+    CONVERGED_REFINE,
+    DEPENDS,
+    LAMBDA1,
+    PAPER,
+    SEGMENTS,
+    LayerResult,
+    Tractions,
+    reference,
+)
 
 __all__ = ["event_rows", "comparison_rows", "backend_rows", "markdown_table",
-           "traction_figures", "slip_zone_figure", "write_report"]
-
-SEGMENTS = ("loading 0 → A", "unloading A → B", "reloading B → C")
-POINTS = ("A", "B", "C")
+           "write_report"]
 
 
 def _fmt(v, digits: int = 5) -> str:
-    if v is None:
+    if v is None or v == ():
         return "none"
+    if isinstance(v, tuple) and isinstance(v[0], tuple):  # several intervals
+        return "; ".join(_fmt(z, digits) for z in v)
     if isinstance(v, tuple):
         return f"{v[0]:.{digits}g} … {v[1]:.{digits}g}"
     if isinstance(v, float | np.floating):
@@ -62,14 +70,34 @@ def event_rows(result: LayerResult) -> list[dict]:
     return rows
 
 
+_QUANTITIES = (("first slip λ (loading)", "first_slip"), ("slip zones x/a at A", "zone_A"),
+               ("back slip starts at λ (unloading)", "back_slip"),
+               ("back-slip zones x/a at B", "zone_B"),
+               ("slip on reloading to λ₁ starts at λ", "reload_slip"))
+_NOT_HERE = {"lambda1": f"— (for λ₁ = {LAMBDA1:g})", "reached": "— (not reached)"}
+
+
+def _reference_cell(source: dict, key: str, lambda1: float):
+    v = reference(source, key, lambda1)
+    if v is None:
+        return _NOT_HERE.get(DEPENDS.get(key), "—") if key in source else "—"
+    return v
+
+
 def comparison_rows(result: LayerResult, threshold: float | None = None) -> list[dict]:
-    """This run, the paper and Comninou & Barber (as quoted by the paper) side by side."""
-    qty = [("first slip λ (loading)", "first_slip"), ("slip zone x/a at A", "zone_A"),
-           ("back slip starts at λ (unloading)", "back_slip"),
-           ("back-slip zone x/a at B", "zone_B"), ("slip on reloading to λ₁ (λ)", "reload_slip")]
-    rows = [{"quantity": q, "this run": getattr(result, k), "paper": PAPER[k],
-             "Comninou & Barber": COMNINOU_BARBER[k] if COMNINOU_BARBER[k] is not None
-             else "—"} for q, k in qty]
+    """This run, the paper and Comninou & Barber (as quoted by the paper) side by side: each
+    slip zone separately, and a reference only where it applies to this run's λ₁
+    (:func:`~lcpfric.scenes.layer.reference`; "—" where it does not)."""
+    lam = result.lambda1
+    ours = dict(first_slip=result.first_slip, zone_A=result.zones_A,
+                back_slip=result.back_slip, zone_B=result.zones_B,
+                reload_slip=result.reload_slip)
+    rows = [{"quantity": q, "this run": ours[k], "paper": _reference_cell(PAPER, k, lam),
+             "Comninou & Barber": _reference_cell(COMNINOU_BARBER, k, lam)}
+            for q, k in _QUANTITIES]
+    if result.zones_C:
+        rows.append({"quantity": "slip zones x/a at C", "this run": result.zones_C,
+                     "paper": "—", "Comninou & Barber": "—"})
     if threshold is not None:
         rows.append({"quantity": "reload threshold λ₁", "this run": threshold,
                      "paper": PAPER["reload_threshold"],
@@ -104,105 +132,50 @@ def backend_rows(reference: LayerResult, others: dict) -> list[dict]:
     return rows
 
 
-# ------------------------------------------------------------------------------ figures
-def _ends(result: LayerResult):
-    return [[s for s in result.path.steps if s.segment == j][-1] for j in range(3)]
-
-
-def traction_figures(result: LayerResult, out_dir: str, xlim: float = 4.0) -> list[str]:
-    """``pressure.png`` and ``shear.png``: p/P₀ and q/P₀ against x/a at A, B and C."""
-    matplotlib = require("matplotlib", "studies", "the scene's figures")
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    sc = result.scene
-    order = np.argsort(sc.x)
-    x = sc.x[order]
-    files = []
-    for kind in ("pressure", "shear"):
-        fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), sharey=True)
-        for ax, st, pt in zip(axes, _ends(result), POINTS, strict=True):
-            p = (st.P / sc.measure)[order] / sc.P0
-            q = (-st.S_T / sc.measure)[order] / sc.P0
-            if kind == "pressure":
-                ax.plot(x, p, "o-", ms=3, label="p / P₀")
-            else:
-                ax.plot(x, q, "o-", ms=3, label="q / P₀")
-                ax.plot(x, sc.mu * p, "k--", lw=0.8, label="±μp / P₀")
-                ax.plot(x, -sc.mu * p, "k--", lw=0.8)
-            ax.set_title(f"{pt}: λ = {st.load:+.4g}")
-            ax.set_xlim(-xlim, xlim)
-            ax.set_xlabel("x / a")
-            ax.grid(alpha=0.3)
-        axes[0].set_ylabel("normal pressure p / P₀" if kind == "pressure"
-                           else "shear traction on the half-plane q / P₀")
-        axes[0].legend(fontsize=8)
-        fig.tight_layout()
-        fn = os.path.join(out_dir, f"{kind}.png")
-        fig.savefig(fn, dpi=120)
-        plt.close(fig)
-        files.append(fn)
-    return files
-
-
-def slip_zone_figure(result: LayerResult, out_dir: str, ylim: float = 3.0) -> str:
-    """``slip_zones.png``: per segment, the slipping nodes (their tributary span in x/a)
-    against λ, with the C&B zones at A and B marked."""
-    matplotlib = require("matplotlib", "studies", "the scene's figures")
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.patches import Rectangle
-
-    sc = result.scene
-    order = np.argsort(sc.x)
-    xs = sc.x[order]
-    mids = np.concatenate([[xs[0]], 0.5 * (xs[1:] + xs[:-1]), [xs[-1]]])
-    lo, hi = np.empty_like(xs), np.empty_like(xs)
-    lo[order], hi[order] = mids[:-1], mids[1:]
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), sharey=True)
-    colours = {"SLIP_PLUS": "tab:red", "SLIP_MINUS": "tab:blue"}
-    for j, ax in enumerate(axes):
-        a, b = result.path.history.segments[j]
-        for s in (s for s in result.path.steps if s.segment == j):
-            l0 = s.load - s.increment
-            for i, st in enumerate(s.status):
-                if st.name in colours:
-                    ax.add_patch(Rectangle((min(l0, s.load), lo[i]), abs(s.increment),
-                                           hi[i] - lo[i], color=colours[st.name], lw=0))
-        ref = {0: COMNINOU_BARBER["zone_A"], 1: COMNINOU_BARBER["zone_B"]}.get(j)
-        if ref is not None:
-            ax.plot([b, b], ref, "k-", lw=3, label="C&B zone")
-            ax.legend(fontsize=8, loc="upper left")
-        ax.set_xlim(a, b)  # in the direction of travel
-        ax.set_ylim(-ylim, ylim)
-        ax.set_title(SEGMENTS[j])
-        ax.set_xlabel("λ = Q / (P₀ a)")
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("x / a (red: slip +x, blue: slip −x)")
-    fig.tight_layout()
-    fn = os.path.join(out_dir, "slip_zones.png")
-    fig.savefig(fn, dpi=120)
-    plt.close(fig)
-    return fn
-
-
 def write_report(result: LayerResult, out_dir: str, *, threshold: float | None = None,
-                 backends: list[dict] | None = None, timings: dict | None = None) -> str:
-    """Write the figures and ``report.md`` into ``out_dir``; returns the report's path."""
+                 backends: list[dict] | None = None, timings: dict | None = None,
+                 fine: Tractions | None = None, recovery: str = "lumped") -> str:
+    """Write the figures and ``report.md`` into ``out_dir``; returns the report's path.
+    ``fine``: the mesh-converged tractions of the same history drawn over the run's (None:
+    none drawn); ``recovery``: how the run's tractions are recovered from its nodal forces
+    (:func:`lcpfric.fem.tractions`)."""
+    from .layer import tractions
+    from .layer_figures import slip_zone_figure, traction_figures
+
     os.makedirs(out_dir, exist_ok=True)
-    traction_figures(result, out_dir)
+    traction_figures(result, out_dir, tractions(result, recovery), fine)
     slip_zone_figure(result, out_dir)
     sc, p = result.scene, result.scene.params
+    lam1 = result.lambda1
+    overlay = (f"the black line is the same history on a mesh {fine.refine} times finer "
+               f"({fine.nodes} contact nodes), close to mesh-converged: where the two "
+               f"differ, the difference is this mesh's discretisation error"
+               if fine is not None else "no mesh-converged solution is drawn")
+    applies = ("the published slip zones, onsets and reload behaviour are those for "
+               f"λ₁ = {LAMBDA1:g}, drawn and compared because this run has that amplitude"
+               if reference(PAPER, "zone_A", lam1) is not None else
+               f"this run's λ₁ = {lam1:g} is not the paper's {LAMBDA1:g}: only the "
+               "references that do not depend on λ₁ (first slip, reload threshold) are "
+               "drawn and compared")
     lines = [
         "# Example 1: a layer on a half-plane under a periodic tangential force", "",
-        f"Im & Kwak §4, Example 1. λ₁ = {result.path.history.knots[1]:g}, μ = {p['mu']:g}, "
-        f"E = {p['E']:g}, ν = {p['nu']:g}, plane strain; refine = {p['refine']} "
-        f"({sc.problem.k} contact nodes, {sc.quads[0]} + {sc.quads[1]} quads), layer "
-        f"|x| ≤ {p['half_length']:g}a, half-plane block {p['block']:g}a; backend "
-        f"`{result.path.backend}`; steps per segment {result.steps}.", "",
-        "## Comparison", "", "The paper's and Comninou & Barber's values are for λ₁ = 2.353.",
+        f"A layer of thickness **a** is pressed on a half-plane by a uniform pressure "
+        f"**P₀** on its top and loaded there, at x = 0, by a tangential force "
+        f"**Q = λ P₀ a** along +x; the load factor **λ** goes 0 → λ₁ (A) → −λ₁ (B) → λ₁ (C) "
+        f"with λ₁ = {lam1:g}. x is along the interface from the load's line, in units of a; "
+        f"p and q are the contact pressure and the shear traction the layer exerts on the "
+        f"half-plane (positive along Q), in units of P₀; tractions are recovered from the "
+        f"nodal contact forces by the {recovery} recovery.", "",
+        f"Im & Kwak §4, Example 1: μ = {p['mu']:g}, E = {p['E']:g}, ν = {p['nu']:g} (both "
+        f"bodies), plane strain; refine = {p['refine']} ({sc.problem.k} contact nodes, "
+        f"{sc.quads[0]} + {sc.quads[1]} quadrilaterals), layer |x| ≤ {p['half_length']:g}a, "
+        f"half-plane block {p['block']:g}a; backend `{result.path.backend}`; steps per "
+        f"segment {result.steps}. References: the paper's own results and Comninou & Barber "
+        f"(1983, C&B), the closed form for an infinite layer, as the paper quotes it; "
+        f"{applies}.", "",
+        "## Comparison", "",
+        "Each slip zone is listed separately (ends midway between the outermost slipping "
+        "node and its neighbour). \"—\" means the reference gives no value for this run.",
         "", markdown_table(comparison_rows(result, threshold)),
         "## Events", "", markdown_table(event_rows(result)),
     ]
@@ -211,13 +184,40 @@ def write_report(result: LayerResult, out_dir: str, *, threshold: float | None =
     if timings:
         lines += ["## Timings (s)", "", markdown_table([timings])]
     lines += ["## Figures", "",
-              "Normal pressure at A, B, C (paper Fig. 8): ![pressure](pressure.png)", "",
-              "Shear traction at A, B, C with ±μp (paper Fig. 9): ![shear](shear.png)", "",
-              "Slip zones through the history: ![slip zones](slip_zones.png)", ""]
+              f"Contact pressure p/P₀ along the interface at A, B and C (the paper's Fig. 8); "
+              f"{overlay}: ![pressure](pressure.png)", "",
+              "Shear traction q/P₀ at A, B and C with ±μp on this mesh (the paper's Fig. 9); "
+              "where q meets ±μp the node slips; grey band and green lines: the published "
+              f"slip zones where they apply; {overlay}: ![shear](shear.png)", "",
+              "Slip zones through the history, as bands in x/a over the λ of each step "
+              "(red: the layer slips along +x over the half-plane, blue: along −x); each "
+              "panel spans its segment from a margin before the first slip (the λ range "
+              "without slip is stated); lines and bars: the published onsets and slip "
+              "zones where they apply: ![slip zones](slip_zones.png)", ""]
     fn = os.path.join(out_dir, "report.md")
     with open(fn, "w", encoding="utf-8") as f:
         f.write("\n".join(lines))
     return fn
+
+
+def fine_tractions(result: LayerResult, recovery: str = "lumped",
+                   refine: int | None = None) -> Tractions | None:
+    """The mesh-converged tractions of ``result``'s history: with ``refine`` None, the
+    committed ones (mesh :data:`~lcpfric.scenes.layer.CONVERGED_REFINE`) where they are of
+    the same scene and history, else that mesh is run now (if finer than the run's);
+    ``refine = 0``: none. Always with Lemke, the reference backend."""
+    from .layer import converged, layer, run, tractions
+
+    p = result.scene.params
+    if refine == 0:
+        return None
+    if refine is None:
+        done = converged(dict(p, lambda1=result.lambda1), recovery)
+        if done is not None or p["refine"] >= CONVERGED_REFINE:
+            return done
+        refine = CONVERGED_REFINE
+    fine = layer(**dict(p, refine=refine, lambda1=result.lambda1))
+    return tractions(run(fine), recovery)
 
 
 # ------------------------------------------------------------------------- command line
@@ -246,13 +246,17 @@ def cli(args) -> int:
     print(f"Example 1: {scene.problem.k} contact nodes, {scene.quads[0]} + {scene.quads[1]} "
           f"quads, backend {args.backend}, steps per segment {result.steps}")
     print("\nEvents\n" + markdown_table(event_rows(result)))
-    print("Comparison (the paper's and C&B's values are for λ₁ = 2.353)\n"
+    print("Comparison (a reference only where it applies to this λ₁)\n"
           + markdown_table(comparison_rows(result, threshold)))
     if others:
         print("Backends against Lemke\n" + markdown_table(others))
     print("Timings (s)\n" + markdown_table([timings]))
     if args.out:
+        recovery = getattr(args, "recovery", "lumped")
+        t4 = time.perf_counter()
+        fine = fine_tractions(result, recovery, getattr(args, "converged", None))
+        timings["converged reference"] = time.perf_counter() - t4
         fn = write_report(result, args.out, threshold=threshold, backends=others,
-                          timings=timings)
+                          timings=timings, fine=fine, recovery=recovery)
         print(f"report: {fn}")
     return 0
