@@ -88,16 +88,24 @@ Z_NAMES = ("D_n", "D_T+", "T-", "V+", "V-")
 @dataclass(frozen=True)
 class Forces:
     """Per-node quantities of a solution (length k; ``q``: m), signs as in
-    docs/formulation.md §1:
+    docs/formulation.md §1.
 
-    ``P``, ``S_T``     normal and tangential contact force, totals at the end of the step
-                       (force); ``P ≥ 0`` compresses, ``|S_T| ≤ μP``
-    ``D_n``            the normal gap after the step (length), ``≥ 0``
-    ``D_T``            relative tangential displacement during the step (length); a slip
-                       opposes ``S_T``: ``S_T D_T ≤ 0``
-    ``q``              rigid-body displacement increments of the bodies held by contact only
-    ``T_plus/minus``   the cone's slacks ``μP ± S_T`` (force)
-    ``D_T_plus/minus`` the split ``D_T = D_T+ − D_T−`` (length)
+    Attributes
+    ----------
+    P, S_T
+        normal and tangential contact force, totals at the end of the step (force);
+        ``P ≥ 0`` compresses, ``|S_T| ≤ μP``
+    D_n
+        the normal gap after the step (length), ``≥ 0``
+    D_T
+        relative tangential displacement during the step (length); a slip opposes ``S_T``:
+        ``S_T D_T ≤ 0``
+    q
+        rigid-body displacement increments of the bodies held by contact only
+    T_plus, T_minus
+        the cone's slacks ``μP ± S_T`` (force)
+    D_T_plus, D_T_minus
+        the split ``D_T = D_T+ − D_T−`` (length)
     """
 
     P: np.ndarray

@@ -102,9 +102,10 @@ class ContactProblem:
     Signs and symbols are those of docs/formulation.md §1–2: ``P ≥ 0`` compresses a pair,
     ``S_T`` is the tangential force on body 1 along the pair's tangent ``t``, ``D_n`` the gap
     and ``D_T`` the slip of body 1 relative to body 2 along ``t`` (a slip opposes ``S_T``).
+    The parameters are passed by keyword.
 
-    Parameters (keyword)
-    --------------------
+    Parameters
+    ----------
     B_nn, B_nt, B_tn, B_tt : (k, k) arrays
         Contact flexibility blocks (length per force): the normal (``n``) or tangential
         (``t``) relative displacement of pair i per unit normal or tangential force at pair

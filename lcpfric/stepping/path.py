@@ -94,18 +94,28 @@ class Step:
     """One step of the path; arrays are per node (``q``: per rigid-body unknown), at the
     end of the step, signs as in docs/formulation.md §1.
 
-    ``index``, ``segment``  the step's number and its segment of the history (−1: preload)
-    ``time``, ``load``      pseudo-time and load factor λ at the end of the step
-    ``increment``           the step's Δλ (signed by the segment's direction)
-    ``event``               what ends the step (:class:`Event`); ``breakdown``: a jump,
-                            branching or singular basis found at its start, else None
-    ``basis``, ``status``   the complementary basis the step is taken on and each node's
-                            status during it
-    ``P``, ``S_T``          total contact forces (force); ``P ≥ 0``, ``|S_T| ≤ μP``
-    ``D_n``                 the gaps (length); ``slip`` the accumulated relative tangential
-                            displacement ``Σ D_T`` (length; open nodes included)
-    ``q``                   accumulated rigid-body displacements
-    ``iterations``, ``solve_time``, ``solves``  the backend's work since the last step
+    Attributes
+    ----------
+    index, segment
+        the step's number and its segment of the history (−1: preload)
+    time, load
+        pseudo-time and load factor λ at the end of the step
+    increment
+        the step's Δλ (signed by the segment's direction)
+    event, breakdown
+        what ends the step (:class:`Event`); ``breakdown``: a jump, branching or singular
+        basis found at its start, else None
+    basis, status
+        the complementary basis the step is taken on and each node's status during it
+    P, S_T
+        total contact forces (force); ``P ≥ 0``, ``|S_T| ≤ μP``
+    D_n, slip
+        the gaps (length); ``slip`` the accumulated relative tangential displacement
+        ``Σ D_T`` (length; open nodes included)
+    q
+        accumulated rigid-body displacements
+    iterations, solve_time, solves
+        the backend's work since the last step
     """
 
     index: int
@@ -149,12 +159,18 @@ class Failure:
 class Path:
     """The followed history.
 
-    ``problem``, ``history``  what was followed (a ContactProblem and its LoadHistory)
-    ``backend``, ``strategy`` the backend's name and the strategy (``"sensitivity"``,
-                              ``"fixed"``)
-    ``steps``                 the :class:`Step` s in order, the preload first
-    ``failure``               why the path ended early (:class:`Failure`), else None
-    ``stopped``               the breakdown it stopped at (``on_breakdown="stop"``), else None
+    Attributes
+    ----------
+    problem, history
+        what was followed (a ContactProblem and its LoadHistory)
+    backend, strategy
+        the backend's name and the strategy (``"sensitivity"``, ``"fixed"``)
+    steps
+        the :class:`Step` s in order, the preload first
+    failure
+        why the path ended early (:class:`Failure`), else None
+    stopped
+        the breakdown it stopped at (``on_breakdown="stop"``), else None
     """
 
     problem: object
