@@ -259,7 +259,7 @@ class ContactModel:
     # ------------------------------------------------------------------ recovery
     def recover(self, state, loading: Loading, load: float | None = None, *,
                 recovery: str = "lumped") -> fields.Fields:
-        """The fields of every body at ``state`` (a :class:`~lcpfric.ContactState`) under
+        """The fields of every body at ``state`` (a :class:`~lcpfric.problem.ContactState`) under
         ``loading`` (:meth:`loading`, or :attr:`Built.loading`); ``load`` defaults to
         ``state.load``; the contact tractions by ``recovery``, ``"lumped"`` or
         ``"consistent"`` (:func:`lcpfric.fem.fields.tractions`)."""

@@ -113,7 +113,7 @@ def _event_loads(result: LayerResult) -> list[tuple]:
 
 def backend_rows(reference: LayerResult, others: dict) -> list[dict]:
     """Each backend's run against ``reference`` (Lemke's): same event sequence (segment,
-    node and new status of every change, in order), the largest |Δλ| of its events, steps
+    node and new status of every change, in order), the largest ``|Δλ|`` of its events, steps
     and solve time. ``others`` maps a name to a :class:`LayerResult` or to an error message."""
     ref = _event_loads(reference)
     rows = [dict(backend=reference.path.backend, events=len(ref), same_sequence="reference",
