@@ -100,7 +100,7 @@ def traction_figures(result: LayerResult, out_dir: str, run: Tractions,
                 ax.axhline(0.0, color="0.5", lw=0.6)
                 _published_zones(ax, j, lam1)
             ax.set_title(f"{POINTS[j]}: λ = {run.loads[j]:+.4g} (end of {SEGMENTS[j]})",
-                         fontsize=10)
+                         fontsize=10, y=1.0, pad=4)
             ax.set_xlim(-xlim, xlim)
             ax.set_xlabel("x / a")
             ax.grid(alpha=0.3)
@@ -180,7 +180,7 @@ def slip_zone_figure(result: LayerResult, out_dir: str, xlim: float = 3.0) -> st
                     color="0.3")
         ax.set_xlim(-xlim, xlim)
         ax.set_ylim(lo, hi)
-        ax.set_title(SEGMENTS[j], fontsize=10)
+        ax.set_title(SEGMENTS[j], fontsize=10, y=1.0, pad=4)
         ax.set_xlabel("x / a")
         ax.grid(alpha=0.3)
     _legend(fig, axes, handles)
