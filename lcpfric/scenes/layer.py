@@ -43,7 +43,7 @@ Modelling choices, and why:
   off like ``1/|x|``, and the sticking layer follows it out to its ends. At 153 contact nodes
   the first-slip λ moves by −0.7 % from ``±16a`` to ``±8a`` but by only +0.07 % to ``±32a``
   (``studies/results/layer_convergence.md``); at ``±8a`` and 381 nodes the layer's end node
-  even slips first (λ ≈ 1.56), an artefact of the cut that ``±16a`` removes.
+  even slips first (λ ≈ 1.55), an artefact of the cut that ``±16a`` removes.
 """
 
 from __future__ import annotations
@@ -365,8 +365,9 @@ def reload_threshold(scene: LayerScene, backend="lemke", *, lo: float | None = N
 # --------------------------------------------------------------------------- tractions
 POINTS = ("A", "B", "C")
 SEGMENTS = ("loading 0 → A", "unloading A → B", "reloading B → C")
-#: The mesh of the committed converged tractions (305 contact nodes; halving the spacing from
-#: there moves the first slip by 0.2 %, studies/results/layer_convergence.md).
+#: The mesh of the committed converged tractions (305 contact nodes; the halving of the spacing
+#: that led to it, from 153 nodes, moved the first slip by 0.17 %,
+#: studies/results/layer_convergence.md).
 CONVERGED_REFINE = 8
 _CONVERGED = os.path.join(os.path.dirname(__file__), "data", "layer_converged.csv")
 _RECOVERIES = ("lumped", "consistent")
