@@ -158,3 +158,50 @@ def test_block_offsets_are_written_only_in_the_layout_module():
                 bad.append(f"  {path.relative_to(ROOT)}:{i}: {line.strip()}")
     assert not bad, (f"{len(bad)} lines outside lcpfric/layout.py compute the block layout "
                      "(3 * k, 2 * k):\n" + "\n".join(bad))
+
+
+# --------------------------------------------------------------------------- lazy imports
+# optional packages that only their own backends, studies or figures use
+HEAVY = ("qpsolvers", "osqp", "clarabel", "proxsuite", "cvxpy", "highspy", "pandas",
+         "matplotlib", "dask", "distributed", "skfem", "meshio")
+
+_LOADED_AFTER = """
+import json, sys
+exec(sys.argv[1])
+print(json.dumps(sorted({m.split(".")[0] for m in sys.modules} & set(json.loads(sys.argv[2])))))
+"""
+
+
+def _heavy_loaded_after(code: str) -> list[str]:
+    proc = subprocess.run([sys.executable, "-c", _LOADED_AFTER, code, json.dumps(HEAVY)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def test_import_loads_no_optional_package():
+    """``import lcpfric`` and ``import lcpfric.cli`` (what ``python -m lcpfric`` runs before
+    any command) load none of the optional packages, each in a fresh interpreter."""
+    for code in ("import lcpfric", "import lcpfric.cli"):
+        assert _heavy_loaded_after(code) == [], code
+
+
+def test_import_loads_no_lcpfric_module_before_use():
+    """``import lcpfric`` loads no module of its own until a name is asked for; then the
+    name's module comes in (and a submodule is reached as an attribute)."""
+    code = ("import lcpfric, sys; before = sorted(m for m in sys.modules if "
+            "m.startswith('lcpfric.')); lcpfric.Status; lcpfric.testing; "
+            "assert 'lcpfric.solution' in sys.modules and 'lcpfric.testing' in sys.modules; "
+            "assert before == [], before")
+    assert _heavy_loaded_after(code) == []
+
+
+def test_a_lemke_solve_loads_no_optional_package():
+    """Checking a registry backend's name and solving with Lemke (what ``lcpfric run
+    --backend lemke`` and ``lcpfric solve`` do) import no QP package: qpsolvers, which
+    imports every solver it finds, is imported only to list or use its own solvers."""
+    code = ("import lcpfric; from lcpfric.backends import require_backend; "
+            "require_backend('lemke'); "
+            "sol = lcpfric.solve(lcpfric.LCP([[2.0, 1.0], [1.0, 2.0]], [-5.0, -6.0])); "
+            "assert sol.found")
+    assert _heavy_loaded_after(code) == []

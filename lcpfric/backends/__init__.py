@@ -193,7 +193,11 @@ def _not_found(name: object, what: str = "backend") -> BackendNotFound:
 def require_backend(name: str, what: str = "backend") -> None:
     """Raise :class:`~lcpfric.BackendNotFound` unless ``name`` is installed here (the message
     begins with ``what``, e.g. a command-line option's name)."""
-    if name not in available_backends():
+    entry = BACKENDS.get(name) if isinstance(name, str) else None
+    # a registry name is checked without listing qpsolvers' solvers: importing qpsolvers
+    # imports every solver it finds, none of which a registry backend needs
+    installed = _installed(entry) if entry is not None else name in _qpsolvers_names()
+    if not installed:
         raise _not_found(name, what)
 
 
