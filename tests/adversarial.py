@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import functools
 import time
-import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -324,9 +323,7 @@ def run(case: Case, backend: str = "lemke", *, tol: float | None = None,
     t0 = time.perf_counter()
     try:
         lcp = case.lcp()  # inside: a problem the library refuses to build is its error
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            sol = lcpfric.solve(lcp, backend, tol=tol, time_limit=time_limit, **opts)
+        sol = lcpfric.solve(lcp, backend, tol=tol, time_limit=time_limit, **opts)
     except Exception as exc:  # a bug by the backend contract (item 4): recorded, not hidden
         return Verdict(case.name, backend, "error", f"{type(exc).__name__}: {exc}"[:200],
                        tol=ctol, guaranteed_miss=case.guaranteed,

@@ -18,11 +18,6 @@ from hypothesis import strategies as st
 import lcpfric
 from lcpfric.layout import Layout
 
-pytestmark = [  # solvers' own warnings through qpsolvers (HiGHS: no warm start; OSQP: API)
-    pytest.mark.filterwarnings("ignore::UserWarning"),
-    pytest.mark.filterwarnings("ignore::PendingDeprecationWarning"),
-]
-
 
 def _report(verdicts, title: str, limit: int = 25) -> str:
     s = A.summarize(verdicts)

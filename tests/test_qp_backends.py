@@ -9,15 +9,12 @@ import textwrap
 
 import numpy as np
 import pytest
+import scipy.sparse
 
 import lcpfric
 from lcpfric import LCP, InputError, Status
 from lcpfric.testing import enumerate_lcp, random_friction_problem
 
-pytestmark = [  # solvers' own warnings through qpsolvers (HiGHS: no warm start; OSQP: API)
-    pytest.mark.filterwarnings("ignore::UserWarning"),
-    pytest.mark.filterwarnings("ignore::PendingDeprecationWarning"),
-]
 
 def forces(prob, sol) -> np.ndarray:
     f = prob.forces(sol)
@@ -360,7 +357,8 @@ def test_osqp_nonconvexity_escapes_qpsolvers_and_is_caught():
     from osqp.interface import OSQPException
 
     H = np.array([[0.0, 2.0], [2.0, 0.0]])  # the (P, D_T−) block of M + Mᵀ: indefinite
-    prob = qpsolvers.Problem(H, np.ones(2), lb=np.zeros(2))
+    # sparse, as qpsolvers wants it for OSQP (a dense one it converts, with a warning)
+    prob = qpsolvers.Problem(scipy.sparse.csc_matrix(H), np.ones(2), lb=np.zeros(2))
     with pytest.raises(OSQPException):
         qpsolvers.solve_problem(prob, "osqp")
     assert osqp.__version__  # the trap as measured with the installed OSQP

@@ -18,11 +18,6 @@ from lcpfric import LCP, InputError, Status
 from lcpfric.backends.qp import InnerResult, Tresca, solve_with
 from lcpfric.testing import random_friction_problem
 
-pytestmark = [  # solvers' own warnings through qpsolvers (HiGHS: no warm start; SCS)
-    pytest.mark.filterwarnings("ignore::UserWarning"),
-    pytest.mark.filterwarnings("ignore::PendingDeprecationWarning"),
-]
-
 FAILED = {Status.ITERATION_LIMIT, Status.NOT_CONVERGED, Status.TIME_LIMIT, Status.INFEASIBLE,
           Status.NUMERICAL_ERROR, Status.NONCONVEX}
 

@@ -71,7 +71,6 @@ def test_scaled_friction_lcp_is_solved_exactly(seed, k, m, scale):
 
 
 # 4 ------------------------------------------------------------------------------------
-@pytest.mark.filterwarnings("ignore::UserWarning", "ignore::PendingDeprecationWarning")
 @pytest.mark.parametrize("c", [1e8, 1e-8])
 def test_qp_backends_found_means_right_in_other_force_units(qp_backend, c):
     """Two nodes with the flexibility in other force units (B × c: forces scale by 1/c).

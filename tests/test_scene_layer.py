@@ -4,7 +4,6 @@ x < 0; stick on unloading until λ = −2.057, then back slip on x > 0; no slip 
 reload threshold λ₁ = 3.051 (C&B 3.1)."""
 
 import os
-import warnings
 
 import numpy as np
 import pytest
@@ -184,8 +183,7 @@ def test_qp_backends_reproduce_lemkes_events(paper, qp_backend, request, toleran
                                               reason=tolerance.fragile["layer"]))
     sc, ref = paper
     # the slowest backend took 10 s (cvxpy, to fail) on a busy 2-core machine: 30 s is 3×
-    with warnings.catch_warnings(), time_limit(30):
-        warnings.simplefilter("ignore")  # solver banners and warm-start notices
+    with time_limit(30):
         res = run(sc, qp_backend, tol=tolerance.solve, **tolerance.options())
     row = backend_rows(ref, {qp_backend: res})[1]  # row 0 is Lemke's, the reference
     assert row["same_sequence"] == "yes"

@@ -187,7 +187,6 @@ def test_fixed_strategy_records_observed_changes_only():
 
 
 # ------------------------------------------------------------ backends
-@pytest.mark.filterwarnings("ignore::UserWarning")  # HiGHS: "warm-start not available"
 @pytest.mark.parametrize("name", ["three_nodes", "block9"])
 def test_every_backend_drives_the_stepper(backend, name):
     prob = {"three_nodes": springs.three_nodes(), "block9": springs.block(9)}[name]

@@ -47,6 +47,7 @@ from ..errors import InputError
 from ..solution import Status
 from ._inner import QP, InnerResult, NonConvex, check_native
 from ._qp_driver import qp_backend
+from ._quiet import noted, quiet
 from .native import SCS_SETTINGS, SOLVERS, highs_knows, tolerances
 
 __all__ = ["solve", "check", "Inner"]
@@ -167,14 +168,17 @@ class Inner:
         if timed:
             opts = dict(opts, **{self.time_option: float(time_limit)})
         t0 = time.perf_counter()
-        try:
-            self.problem.solve(solver=self.solver, **opts)
-            native = str(self.problem.status)
-        except cp.error.SolverError as exc:
-            native = f"SolverError: {exc}"
+        # cvxpy warns "Solution may be inaccurate" where its status says so: kept as a note
+        with quiet(not opts.get("verbose", False)) as notes:
+            try:
+                self.problem.solve(solver=self.solver, **opts)
+                native = str(self.problem.status)
+            except cp.error.SolverError as exc:
+                native = f"SolverError: {exc}"
         t = time.perf_counter() - t0
         setup, self.setup_time = self.setup_time, 0.0
         status = _STATUS.get(native, Status.NUMERICAL_ERROR)
+        native = noted(native, notes)
         if timed and status is not Status.SOLVED and t >= time_limit:
             status = Status.TIME_LIMIT
         n = self.qp.n

@@ -60,6 +60,7 @@ from osqp.interface import OSQPException, SolverError, SolverStatus
 from ..solution import Status
 from ._inner import QP, InnerResult, NonConvex, check_native
 from ._qp_driver import qp_backend
+from ._quiet import muted
 from .native import tolerances
 
 __all__ = ["solve", "settings_names", "check", "Inner"]
@@ -102,9 +103,12 @@ class Inner:
         settings.update(native)
         self.solver = osqp.OSQP()
         self.time_limit = NO_LIMIT
+        # OSQP prints some messages whatever ``verbose`` says (:mod:`._quiet`)
+        self.quiet = not settings["verbose"]
         t0 = time.perf_counter()
         try:
-            self.solver.setup(P, qp.g, A, *self._lu(), **settings)
+            with muted(self.quiet):
+                self.solver.setup(P, qp.g, A, *self._lu(), **settings)
         except OSQPException as exc:
             if exc == SolverError.OSQP_NONCVX_ERROR:
                 raise NonConvex("OSQP setup: the QP is nonconvex (KKT factorization failed)",
@@ -124,15 +128,17 @@ class Inner:
             kw["q"] = vectors["g"]
         if set(vectors) - {"g"}:
             kw["l"], kw["u"] = self._lu()
-        self.solver.update(**kw)
+        with muted(self.quiet):
+            self.solver.update(**kw)
 
     def solve(self, time_limit: float = math.inf) -> InnerResult:
         t0 = time.perf_counter()
         limit = min(float(time_limit), NO_LIMIT)
-        if limit != self.time_limit:
-            self.solver.update_settings(time_limit=limit)
-            self.time_limit = limit
-        res = self.solver.solve(raise_error=False)
+        with muted(self.quiet):
+            if limit != self.time_limit:
+                self.solver.update_settings(time_limit=limit)
+                self.time_limit = limit
+            res = self.solver.solve(raise_error=False)
         t = time.perf_counter() - t0
         setup, self.setup_time = self.setup_time, 0.0
         info = res.info

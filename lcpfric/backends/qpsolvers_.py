@@ -49,6 +49,7 @@ from ..errors import InputError
 from ..solution import BackendResult, Status
 from ._inner import QP, InnerResult, check_native
 from ._qp_driver import qp_backend
+from ._quiet import noted, quiet
 from .native import SCS_SETTINGS, SOLVERS, highs_knows, tolerances
 
 __all__ = ["solve", "settings_names", "check", "Inner"]
@@ -144,6 +145,10 @@ class Inner:
         self.opts = {**tolerances(solver, eps, max_iter), **native}
         if solver == "osqp":
             self.opts.setdefault("polishing", True)
+            # passed on to OSQP's solve() (qpsolvers ≥ 4.13), whose default warns otherwise
+            self.opts.setdefault("raise_error", False)
+        self.verbose = bool(self.opts.get("verbose", False))
+        self.notes: list[str] = []
         entry = SOLVERS.get(solver)
         self.time_option = None if entry is None else entry.time_limit
         self.n_eq = qp.A.shape[0]
@@ -166,6 +171,16 @@ class Inner:
         ineq = (mat(G), h) if G.shape[0] else (None, None)
         return qpsolvers.Problem(self.H, q.g, *ineq, *eq, lb, ub)
 
+    def _call(self, problem, solver: str, **kwargs):
+        """``qpsolvers.solve_problem``, quiet unless ``verbose`` (:func:`._quiet.quiet`:
+        qpsolvers' notices, such as "OSQP exited with status ...", go to :attr:`notes`)."""
+        notes: list[str] = []
+        try:
+            with quiet(not self.verbose) as notes:
+                return qpsolvers.solve_problem(problem, solver, **kwargs)
+        finally:
+            self.notes += notes  # filled as the quiet block ends
+
     def _proxqp(self, problem, opts, deadline):
         """ProxQP in calls of :data:`PROXQP_CHUNK` outer iterations, each warm-started from
         the previous one's primal and dual values, until it stops for another reason, the
@@ -180,8 +195,7 @@ class Inner:
         box = problem.lb is not None or problem.ub is not None
         while True:
             chunk = min(PROXQP_CHUNK, budget - done)
-            sol = qpsolvers.solve_problem(problem, "proxqp", initvals=x0, max_iter=chunk,
-                                          **opts, **warm)
+            sol = self._call(problem, "proxqp", initvals=x0, max_iter=chunk, **opts, **warm)
             info = sol.extras["info"]
             steps += int(info.iter)
             stopped = info.status == proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED
@@ -203,17 +217,18 @@ class Inner:
             opts = dict(opts, **{self.time_option: float(time_limit)})
         t0 = time.perf_counter()
         it, out_of_time = 0, False
+        self.notes = []
         try:
             problem = self._problem()
             if self.solver == "proxqp":
                 sol, it, out_of_time = self._proxqp(problem, opts, t0 + time_limit)
             else:
                 x0 = None if self.solver in _COLD else self.x
-                sol = qpsolvers.solve_problem(problem, self.solver, initvals=x0, **opts)
+                sol = self._call(problem, self.solver, initvals=x0, **opts)
         except _rejections() as exc:
             t = time.perf_counter() - t0
             nonconvex = type(exc).__name__ == "OSQPException" and exc == _osqp_noncvx()
-            native = f"{type(exc).__name__}: {exc}"
+            native = noted(f"{type(exc).__name__}: {exc}", self.notes)
             return InnerResult(x=np.full(n, np.nan), y=np.zeros(self.n_eq),
                                status=Status.NONCONVEX if nonconvex else Status.NUMERICAL_ERROR,
                                native=native, solve_time=t)
@@ -232,8 +247,8 @@ class Inner:
         status = Status.SOLVED if found else Status.NOT_CONVERGED
         if not found and (out_of_time or (timed and t >= time_limit)):
             status, native = Status.TIME_LIMIT, f"not found in the time left ({time_limit:.3g} s)"
-        return InnerResult(x=x, y=y, status=status, native=native, iterations=it,
-                           solve_time=t)
+        return InnerResult(x=x, y=y, status=status, native=noted(native, self.notes),
+                           iterations=it, solve_time=t)
 
 
 def _finish(result: BackendResult, native: dict) -> None:
