@@ -67,7 +67,7 @@ _PSD_CHECK_UP_TO = 1600  # 2k: above this only the 2 × 2 principal minors are c
 def _check_flexibility(B: np.ndarray) -> None:
     """The flexibility must be positive semidefinite (a condensed elastic compliance is):
     a negative diagonal or a 2 × 2 principal minor below zero always refuses it; up to
-    2k = 1600 the smallest eigenvalue of its symmetric part is checked as well (0.1 s), and
+    2k = 1600 the smallest eigenvalue of its symmetric part is checked as well (0.45 s at 1600), and
     refuses it below −1e-6 of the largest entry (the Siconos friction problems, printed
     with 6 digits, reach −5.5e-8 of theirs)."""
     d = np.diag(B)

@@ -47,7 +47,7 @@ __all__ = ["Equilibration", "equilibrate", "max_normalized", "rhs_level", "solut
            "component_max", "lcp_components"]
 
 _CG_RTOL = 1e-12  # relative residual of the Curtis–Reid normal equations
-_CG_MAXITER = 200  # measured: 13–20 iterations on friction LCPs of n = 60 … 6000
+_CG_MAXITER = 200  # measured: 4–10 iterations on dense-pattern friction LCPs, n = 6 … 1204
 
 
 @dataclass(frozen=True, eq=False)
@@ -133,7 +133,7 @@ def _lonely(row_comp, col_comp, nr, nc, label):
 def _fit_dense(L: np.ndarray, Pf: np.ndarray, nr: np.ndarray, nc: np.ndarray):
     """The Curtis–Reid fit ``L_ij ≈ ρ_i − γ_j`` on a dense pattern ``Pf`` (least squares),
     by conjugate gradients on the normal equations with their diagonal as preconditioner
-    (a dense pattern is a well-connected graph: 7–20 iterations measured)."""
+    (a dense pattern is a well-connected graph: 4–10 iterations measured)."""
     n_rows, n_cols = Pf.shape
     b = np.concatenate([L.sum(axis=1), -L.sum(axis=0)])
     diag = np.concatenate([nr, nc]).astype(np.float64)

@@ -28,6 +28,22 @@ import scipy.linalg as sla
 from lcpfric import ContactProblem, solve
 
 HERE = Path(__file__).resolve().parent
+# The goal: the ratio to one LU that Siconos' C lexicographic Lemke takes on friction LCPs of
+# eq. (43), timed side by side with it (the same M and r, one BLAS thread) on another machine;
+# Siconos is not a dependency, so these are not re-measured here. n: (bound, as stated).
+GOAL = {300: (2.8, "2.5–2.8×"), 1200: (6.0, "6×")}
+
+
+def goal_lines(rows) -> list[str]:
+    """Each measured problem within 15 % of a goal's size against that goal."""
+    out = []
+    for n_goal, (bound, text) in GOAL.items():
+        for r in rows:
+            if abs(r["n"] - n_goal) <= 0.15 * n_goal:
+                met = "met" if r["ratio"] <= bound else "not met"
+                out.append(f"- {r['problem']} (n = {r['n']}): Lemke takes {r['ratio']:.1f}× one "
+                           f"LU; the goal at n = {n_goal} is {text}: {met}.")
+    return out
 
 
 def punch_problem(k: int, mu: float = 0.3, nu: float = 0.3, E: float = 1.0) -> ContactProblem:
@@ -114,9 +130,10 @@ def main(argv=None):
         "# Lemke vs one dense LU (same run)\n\n"
         f"numpy {np.__version__}, scipy {scipy.__version__}, Python {platform.python_version()},"
         f" {platform.machine()}, repeat {args.repeat} (medians)\n\n" + table + "\n\n"
-        "Reference point (measured elsewhere, side by side on friction LCPs of eq. (43), the "
-        "same M and r, one BLAS thread): Siconos' C lexicographic Lemke takes 0.86× one LU "
-        "at n = 60, 2.5–2.8× at n = 300, 6× at n = 1200 and 20× at n = 2400.\n"
+        "Goal: the ratio to one LU of Siconos' C lexicographic Lemke, timed side by side with "
+        "it on friction LCPs of eq. (43) (the same M and r, one BLAS thread) on another "
+        "machine, not re-measured here (Siconos is not a dependency): 2.5–2.8× at n = 300, "
+        "6× at n = 1200.\n\n" + "\n".join(goal_lines(rows)) + "\n"
     )
     return rows
 

@@ -1,7 +1,7 @@
-"""Every Siconos test problem with every installed backend: status, residual, pivots, time.
+"""Every Siconos test problem with Lemke, or the backends named: status, residual, pivots, time.
 
 Run: ``lcpfric study siconos_suite [--executor processes]`` (Lemke on every file; the
-6060-unknown granular one takes about 2 s, as 572 independent parts), or
+6060-unknown granular one takes about 3 s, as 572 independent parts), or
 ``python studies/siconos_suite.py [--backends lemke clarabel ...] [--skip-large]
 [--tol 1e-10]`` for another grid. The study
 engine (:mod:`lcpfric.study`) appends each case to ``studies/results/siconos_suite.jsonl``

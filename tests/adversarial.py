@@ -1022,7 +1022,7 @@ def large_files() -> list[str]:
 
 def large_cases(only: str | None = None) -> list[Case]:
     """The Siconos fc2d problems with n > 300 (slow): unit, × 1e-8 and row/column scaled
-    copies (1 … 10 s per solve today; the 6060-unknown one took 75 s at commit 9d6d381)."""
+    copies."""
     out = []
     for c in gen_siconos(large=True, only=only):
         out += [c, *(x for x in lcp_copies(c) if x.scaling.label in ("x1e-08", "rc"))]

@@ -3,17 +3,15 @@
 Run on request: ``pytest tests/bench_fem.py --benchmark-enable``. The goal is under 5 s for
 the condensation (eq. (16)–(18)); assembly of the stiffness is timed separately.
 
-Measured on 2 cores (OpenBLAS limited to one thread, ``OPENBLAS_NUM_THREADS=1``): median
-1.3 s (1.0–1.5 s) for the condensation, of which the sparse LU of the reordered stiffness
-(6.9 M factor entries) takes ≈ 0.75 s, extracting its trailing block 0.1–0.6 s, the
-minimum-degree ordering 0.2 s and the dense 800 × 800 inverse 0.07 s; assembly 0.6–1.4 s.
-With OpenBLAS's default threads on a busy 2-core machine the dense inverse alone can take
-2 s (thread oversubscription), so pin the threads when measuring.
+Measured on 2 cores with OpenBLAS limited to one thread (``OPENBLAS_NUM_THREADS=1`` before
+that command): median 0.98 s (0.88–0.98 s) for the condensation, of which the sparse LU of
+the reordered stiffness (6.9 M factor entries) takes 0.54 s, the minimum-degree ordering
+0.09 s and the dense 800 × 800 inverse 0.09 s (``cProfile`` of one ``condense``); assembly
+0.38 s (0.38–0.64 s). A multi-threaded BLAS on a busy machine can be much slower (thread
+oversubscription), so pin the threads when measuring.
 
 The plane-strain stiffness is skfem's ``linear_elasticity`` on 2 × 2 Gauss points
-(``PlaneStrain.intorder``). Against the earlier hand-written form on 3 × 3 points, run
-alternately on the same busy machine (load 5 on 2 cores): assembly median 0.45–0.50 s
-against 0.76–0.85 s, condensation 1.05–1.21 s against 1.19–1.29 s.
+(``PlaneStrain.intorder``).
 """
 
 import numpy as np

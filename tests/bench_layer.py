@@ -1,27 +1,26 @@
 """Example 1 end to end: FE assembly, condensation and the whole history 0 → λ₁ → −λ₁ → λ₁.
 
-Run on request: ``pytest tests/bench_layer.py --benchmark-enable``. Goals (issue 6): the
-paper mesh (39 contact nodes) under 1 s, the 10× refined mesh (381 nodes) under 15 s;
-figures are not included. Each benchmark also prints the split between building the
-problem (assembly + condensation), the backend's solves and the rest of the stepper (its
+Run on request: ``pytest tests/bench_layer.py --benchmark-enable -s``. Goals: the paper
+mesh (39 contact nodes) under 1 s, the 10× refined mesh (381 nodes) under 15 s, in CPU
+seconds; figures are not included. Each benchmark also prints the split between building
+the problem (assembly + condensation), the backend's solves and the rest of the stepper (its
 dense basis factorizations for the sensitivities, eq. (57), and the rate problems).
 
-Measured (2 cores shared with other jobs, load average 4–5; so wall ≈ 2 × CPU):
+Measured with that command on 2 cores (wall: the benchmark's median; CPU counts every BLAS
+thread):
 
 ============  ======  ==========================  =================================
-mesh          nodes   CPU (wall), s               split (wall)
+mesh          nodes   CPU (wall), s               split (wall), s
 ============  ======  ==========================  =================================
-paper         39      0.19 (0.31)                 build 0.21, history 0.10 (solves 0.02)
-refine 10     381     12.1 (23)                   build 7.0 (CPU 4.1), history 16.0
-                                                  (CPU 8.0; Lemke solves 7.5 wall)
+paper         39      0.28 (0.14)                 build 0.11, history 0.03 (solves 0.00)
+refine 10     381     4.7 (3.5)                   build 2.5, history 1.0 (Lemke solves 0.4)
 ============  ======  ==========================  =================================
 
-What dominates at refine 10: building the problem is mostly the two condensations (one
-sparse LU each, the minimum-degree ordering and the dense Schur complement of 762 contact
-dofs; about 60 %) and the stiffness assembly (about 20 %); the history (87 steps) is about
-half Lemke's solves (172, warm-started), then the stepper's dense LU of the 1911 × 1911
-basis matrix for each step's sensitivities (43 × 0.06 s), dense inverses (1.3 s) and the
-rate problems at degenerate starts (0.7 s). Figures are not included.
+What dominates at refine 10 (``cProfile`` of ``layer(refine=10)`` and ``run``): building the
+problem is mostly the two condensations (1.7 s of 2.4 s: their sparse LUs 0.86 s, the
+minimum-degree orderings 0.37 s), then the stiffness assembly (0.3 s) and the flexibility's
+eigenvalue check (0.15 s); the history (87 steps) is one cold Lemke solve (0.3 s: every
+other step's basis is predicted) and the sensitivity segments (0.45 s).
 """
 
 import time

@@ -29,20 +29,21 @@ ALL_BACKENDS = _tolerances.known_backends()
 QP_BACKENDS = [b for b in ALL_BACKENDS if b != "lemke"]
 
 # Parametrisations marked slow (node ids relative to tests/, ``*`` any text), with the
-# time measured on a busy 2-core machine; the rest of each test stays in the default run.
+# time measured on a 2-core machine (``python -m pytest -m slow --durations=0``); the rest of
+# each test stays in the default run.
 SLOW = {
-    "test_adversarial.py::test_qp_backend[*-units]": "2-13 s each (cvxpy 13 s)",
+    "test_adversarial.py::test_qp_backend[*-units]": "1.1-6.8 s each (cvxpy 6.8 s)",
     "test_qp_backends.py::test_direct_at_mu_positive_never_passes_a_wrong_answer[proxqp-1]":
-        "12 s",
-    "test_siconos_lemke.py::test_siconos_fc2d[fc2d_granularflowonwall_02020_00213]": "8 s",
-    "test_siconos_lemke.py::test_siconos_fc2d[FrictionContactProblem00237]": "5 s",
-    "test_lemke.py::test_friction_lcp_found_iff_a_solution_exists[11]": "4 s",
-    "test_lemke.py::test_friction_lcp_found_iff_a_solution_exists[23]": "6 s",
-    "test_lemke.py::test_friction_lcp_found_iff_a_solution_exists[35]": "3 s",
-    "test_lemke.py::test_friction_lcp_found_iff_a_solution_exists[47]": "3.5 s",
-    "test_lemke.py::test_friction_lcp_found_iff_a_solution_exists[59]": "5 s",
+        "15 s",
+    "test_siconos_lemke.py::test_siconos_fc2d[fc2d_granularflowonwall_02020_00213]": "5.3 s",
+    "test_siconos_lemke.py::test_siconos_fc2d[FrictionContactProblem00237]": "1.1 s",
+    "test_lemke.py::test_friction_lcp_found_iff_a_solution_exists[11]": "7.5 s",
+    "test_lemke.py::test_friction_lcp_found_iff_a_solution_exists[23]": "7.5 s",
+    "test_lemke.py::test_friction_lcp_found_iff_a_solution_exists[35]": "7.5 s",
+    "test_lemke.py::test_friction_lcp_found_iff_a_solution_exists[47]": "7.5 s",
+    "test_lemke.py::test_friction_lcp_found_iff_a_solution_exists[59]": "7.4 s",
     "test_io.py::test_every_file_parses_with_consistent_sizes["
-    "fc2d_granularflowonwall_02020_00213.dat]": "3.6 s",
+    "fc2d_granularflowonwall_02020_00213.dat]": "2.2 s",
 }
 
 

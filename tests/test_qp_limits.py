@@ -54,8 +54,8 @@ def test_tiny_time_limit_stops_at_once_with_a_finite_best_point(qp_backend, slow
     assert sol.status is Status.TIME_LIMIT
     assert sol.iterations["outer"] == 1  # the deadline stopped it after its first QP
     assert finite_point(sol) and sol.w.shape == (prob.lcp().n,)
-    # a cold setup and one QP measured ≤ 0.14 s here (cvxpy, with its canonicalization; the
-    # native solvers ≤ 0.06 s); 1 s leaves 7× for a loaded machine
+    # a cold setup and one QP measured ≤ 0.06 s here (cvxpy, with its canonicalization; the
+    # native solvers ≤ 0.011 s); 1 s leaves 18× for a loaded machine
     assert elapsed <= 1e-3 + 1.0
 
 
@@ -151,17 +151,18 @@ def _check_failed_cleanly(prob, sol, elapsed, bound):
 
 def test_proxqp_on_00727_stops_in_seconds(fc2d_00727):
     """The first Tresca QP of 00727 (all stick) is unbounded below (B is singular:
-    λ_min = −5e-8 against λ_max = 3.5): ProxQP diverged for 19 min under its native limits
-    (10⁴ × 1500 Newton steps). With MAX_ITER = MAX_ITER_IN = 100 it stops at its iteration
-    limit in 0.8 s (measured), with the default time limit (12.4 s at n = 1101)."""
+    λ_min = −5e-8 against λ_max = 3.5): ProxQP's native limits (10⁴ × 1500 Newton steps)
+    let it diverge for hours. With MAX_ITER = MAX_ITER_IN = 100 it stops at its iteration
+    limit in 0.3 s (measured), with the default time limit (12.4 s at n = 1101)."""
     from lcpfric.backends.proxqp import MAX_ITER, MAX_ITER_IN
 
     t0 = time.perf_counter()
     sol = lcpfric.solve(fc2d_00727, "proxqp")
     elapsed = time.perf_counter() - t0
-    # worst case of the work limits: MAX_ITER·(MAX_ITER_IN + 1) = 10 100 Newton steps at
-    # 0.45 ms (measured at this size) ≈ 4.5 s, twice that is 9 s < the 12.4 s time limit,
-    # which ProxQP (no time limit of its own) could not enforce inside a QP
+    # the work limits allow MAX_ITER·(MAX_ITER_IN + 1) = 10 100 Newton steps (≈ 22 s at the
+    # 2.2 ms per step measured at this size), which the 12.4 s time limit cuts short; it
+    # stops at its iteration limit after 126 steps, 0.3 s: 9 s is 30× that, and a run that
+    # reached either limit instead fails
     assert MAX_ITER * (MAX_ITER_IN + 1) <= 10_100
     _check_failed_cleanly(fc2d_00727, sol, elapsed, bound=9.0)
     assert not sol.found and sol.status is Status.ITERATION_LIMIT
@@ -169,7 +170,7 @@ def test_proxqp_on_00727_stops_in_seconds(fc2d_00727):
 
 def test_proxqp_splits_a_qp_to_fit_the_time_left(fc2d_00727):
     """ProxQP has no time limit: the backend runs a QP in chunks of outer iterations that
-    fit the time left. The first QP of 00727 runs 0.5 s to its work limit (measured); with
+    fit the time left. The first QP of 00727 runs 0.3 s to its work limit (measured); with
     0.1 s left it must stop at the deadline, reporting TIME_LIMIT, with a finite iterate."""
     pytest.importorskip("proxsuite")
     from lcpfric.backends.proxqp import Inner
@@ -184,21 +185,22 @@ def test_proxqp_splits_a_qp_to_fit_the_time_left(fc2d_00727):
     assert res.status is Status.TIME_LIMIT
     assert np.all(np.isfinite(res.x))
     # the chunk that straddles the deadline: at most one outer iteration, ≤ 101 Newton steps
-    # at ≤ 6 ms (measured at this size) ≈ 0.6 s, plus the first chunk's factorization
+    # at 2.2 ms (measured at this size) ≈ 0.2 s, plus the first chunk's factorization
+    # (measured: 0.10 s in all)
     assert elapsed <= 0.1 + 1.0
 
 
 @pytest.mark.slow
 def test_every_qp_backend_on_00727_returns_within_its_time_limit(qp_backend, fc2d_00727):
     """Measured with the default limit: every backend fails the first QP (dual infeasible,
-    insufficient progress, iteration limit ...) in ≤ 1.2 s, except SCS through qpsolvers,
-    which iterates on the unbounded QP until its time limit."""
+    unbounded, iteration limit ...) in ≤ 0.9 s (``pytest --durations=0``)."""
     limit = 3.0
     t0 = time.perf_counter()
     sol = lcpfric.solve(fc2d_00727, qp_backend, time_limit=limit)
     elapsed = time.perf_counter() - t0
-    # the limit, plus the cost of mapping and certifying one point (~0.1 s at n = 1101) and
-    # the one QP ProxQP may run past the deadline (≤ 4.5 s worst case, above), with room
+    # the limit, plus the cost of mapping and certifying one point (a whole failed Clarabel
+    # solve takes 0.05 s at n = 1101) and the chunk ProxQP may run past the deadline (≈ 0.2 s,
+    # above), with room
     _check_failed_cleanly(fc2d_00727, sol, elapsed, bound=limit + 5.0)
 
 

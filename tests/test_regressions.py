@@ -109,7 +109,7 @@ def test_strictly_copositive_lcp_at_small_scale_is_solved():
 def test_proxqp_on_siconos_00727_returns():
     """`lcpfric solve FrictionContactProblem00727.dat --backend proxqp` was killed after 19
     minutes. Every solve is bounded now: it must return (found or with a typed status) well
-    within the default limit of this size (10 s + 2 µs per entry of M: 12 s at n = 1101);
+    within the default limit of this size (10 s + 2 µs per entry of M: 12.4 s at n = 1101);
     the bound of 120 s allows for a slow machine."""
     from lcpfric.io import data_dir
 
@@ -223,9 +223,10 @@ def test_round_off_sized_siconos_problem_is_solved_in_its_own_scale():
 # limits ---------------------------------------------------------------------------------
 def test_lemke_and_follow_stop_at_their_time_limits():
     """Every solve is bounded: Lemke from w = 0 on Murty's example with the covering vector
-    1 needs 2ⁿ pivots (2²⁰ here, about 30 s); a limit of 0.2 s stops it with TIME_LIMIT and
-    its last point (the bound of 2 s is 10× the limit, for a busy machine). A path stops at
-    its own limit, recorded or raised, with the steps made before it kept."""
+    1 needs 2ⁿ pivots (2²⁰ here, about 8 min at the 2 200 pivots per second measured); a
+    limit of 0.2 s stops it with TIME_LIMIT and its last point (the bound of 2 s is 10× the
+    limit, for a busy machine). A path stops at its own limit, recorded or raised, with the
+    steps made before it kept."""
     import time
 
     from lcpfric import SolveFailed

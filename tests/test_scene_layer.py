@@ -182,7 +182,7 @@ def test_qp_backends_reproduce_lemkes_events(paper, qp_backend, request, toleran
         request.applymarker(pytest.mark.xfail(strict=False, raises=lcpfric.SolveFailed,
                                               reason=tolerance.fragile["layer"]))
     sc, ref = paper
-    # the slowest backend took 10 s (cvxpy, to fail) on a busy 2-core machine: 30 s is 3×
+    # the slowest backend took 0.6 s (cvxpy, to fail; pytest --durations=0): 30 s is 50×
     with time_limit(30):
         res = run(sc, qp_backend, tol=tolerance.solve, **tolerance.options())
     row = backend_rows(ref, {qp_backend: res})[1]  # row 0 is Lemke's, the reference

@@ -23,7 +23,7 @@ LEMKE_LIMIT = {
 LCP_FILES = sorted(p.stem for p in (DATA / "lcp").glob("*.dat")) if DATA.is_dir() else []
 # The 2020-contact granular flow (n = 6060; its W is printed with 6 digits, smallest
 # eigenvalue −3.9e-3 of 1.7e4) decomposes into 572 independent parts (the largest n = 789),
-# solved one by one in about 2 s.
+# solved one by one in about 3 s (2.6–3.0 s measured, in a fresh process).
 FC2D_FILES = sorted(p.stem for p in (DATA / "fc2d").glob("*.dat")) if DATA.is_dir() else []
 
 

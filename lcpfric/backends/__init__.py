@@ -215,7 +215,7 @@ def _resolve(name: str) -> tuple[BackendFunction, dict]:
 
 def default_time_limit(n: int) -> float:
     """The time limit of a solve of size ``n`` when none is given: 10 s plus 2 µs per entry
-    of ``M`` (12 s at n = 1000, 83 s at n = 6000). A solve that needs more is not an
+    of ``M`` (12 s at n = 1000, 82 s at n = 6000). A solve that needs more is not an
     interactive call; one that makes no progress stops in seconds instead of running on."""
     return 10.0 + 2e-6 * float(n) ** 2
 
@@ -227,7 +227,7 @@ def _check_time_limit(time_limit: object, n: int) -> float:
 @functools.lru_cache(maxsize=256)
 def _signature(fn: BackendFunction) -> tuple[frozenset, bool, tuple]:
     """``(names, takes **kwargs, keyword-only options)`` of a backend function (cached: an
-    inspection costs 0.1 ms, as much as a warm re-solve of a small problem)."""
+    inspection costs 0.07 ms, a tenth of a warm re-solve of a one-node problem)."""
     try:
         params = inspect.signature(fn).parameters
     except (TypeError, ValueError):

@@ -140,8 +140,8 @@ def solve(
 
 # independent sub-problems are solved one by one from this n, when the largest is at most
 # this fraction of n (a pivot costs O(p²), so then at least 4× less per pivot; below, the
-# per-part overhead (~0.5 ms) and the lost warm-start factor cost more: measured on the
-# Siconos fc2d problems, 00071 (n = 267, largest part 47 %) 2× slower split)
+# per-part overhead and the lost warm-start factor cost more: on the Siconos fc2d problem
+# 00071, n = 267 in 13 parts, the largest 47 %, a split solve took 24 ms against 7.3 ms)
 _SPLIT_FROM = 500
 _SPLIT_GAIN = 0.5
 

@@ -49,14 +49,15 @@ name                         type   default                  meaning
 Work limits. ProxQP 0.8 has no time limit, and its native limits (``max_iter = 10⁴`` outer
 augmented-Lagrangian iterations, each with up to ``max_iter_in = 1500`` semi-smooth Newton
 steps) let a QP that has no solution run on: the first Tresca QP of Siconos' fc2d problem
-00727 (all stick, unbounded below because ``B`` is singular, λ_min = −5e-8) diverged for 19
-min, 1500 Newton steps per outer iteration at 0.4 ms each. Measured on every QP of the test
-suite and of the Siconos fc2d problems that converge (random k = 10 … 300 with m = 0, 1, 2,
-Tresca, de Saxcé and direct; 00000 … 00667): at most 14 outer iterations and 32 Newton
-steps in all per QP. :data:`MAX_ITER` = 100 outer (7× that) and :data:`MAX_ITER_IN` = 100
-inner (3× the largest total) bound one QP at 10 100 Newton steps (≈ 4.5 s at n = 734);
-00727 now stops at ``PROXQP_MAX_ITER_REACHED`` after 394 steps, 0.5 s. ``max_iter`` and
-the native ``max_iter_in`` override them. The time limit is checked between QPs only.
+00727 (all stick, unbounded below because ``B`` is singular, λ_min = −5e-8) may take
+1.5·10⁷ Newton steps under them, about 9 h at the 2.2 ms per step measured on it. Measured
+on the QPs of random problems (k = 10 … 300 with m = 0, 1, 2; Tresca, de Saxcé, and direct
+at μ = 0) and of the Siconos fc2d problems 00000 … 00667: at most 11 outer iterations and
+46 Newton steps in all per QP that converges. :data:`MAX_ITER` = 100 outer (9× that) and
+:data:`MAX_ITER_IN` = 100 inner (2× the largest total) bound one QP at 10 100 Newton steps
+(≈ 22 s at n = 734 at that rate); 00727 now stops at ``PROXQP_MAX_ITER_REACHED`` after 126
+steps, 0.3 s. ``max_iter`` and the native ``max_iter_in`` override them. Within a QP the
+time limit is kept by running it in chunks of outer iterations that fit the time left.
 """
 
 from __future__ import annotations
@@ -150,7 +151,7 @@ class Inner:
         and the next chunk continues from the previous result
         (``WARM_START_WITH_PREVIOUS_RESULT`` keeps the iterates, penalties and factorization:
         a continuation). The cost of a Newton step is the last chunk's, before the first the
-        model's setup time (a step was measured at 0.1 … 0.7 of it, n = 120 … 4040). Without
+        model's setup time (a step was measured at 0.3 … 0.7 of it, n = 120 … 4040). Without
         a deadline, or when the whole budget fits, it is one solve as before.
         """
         m = self.model

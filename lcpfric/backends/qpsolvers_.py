@@ -55,13 +55,13 @@ from .native import SCS_SETTINGS, SOLVERS, highs_knows, tolerances
 __all__ = ["solve", "settings_names", "check", "Inner"]
 
 # ProxQP through qpsolvers: no time limit, and its inner limit (1500 Newton steps per outer
-# iteration) cannot be passed. Measured through qpsolvers: the QPs of the test problems and
-# of Siconos fc2d 00000 … 00667 converge in ≤ 14 outer iterations, the layer scene's in ≤ 30;
-# on the unbounded first QP of fc2d 02020 (n = 4040) one call of 20 outer iterations takes
-# 28 s, of 30 261 s (the inner loops blow up as the penalties shrink on diverging iterates),
-# while calls of 10 warm-started from the previous one (penalties reset) take 4 s each. So a
-# QP is solved in calls of PROXQP_CHUNK outer iterations, each from the last one's (x, y,
-# z), up to the table's max_iter in all (the dedicated backend's limit) or the deadline.
+# iteration) cannot be passed. Measured through qpsolvers: the QPs of random problems (k ≤ 100)
+# converge in ≤ 7 outer iterations, those of Siconos fc2d 00000 … 00667 in ≤ 11, the layer
+# scene's (accuracy "high") in ≤ 31; on the unbounded first QP of fc2d 02020 (n = 4040) one
+# cold call of 10 outer iterations takes 11 s, of 20 17 s. So a QP is solved in calls of
+# PROXQP_CHUNK outer iterations, each from the last one's (x, y, z), up to the table's
+# max_iter in all (the dedicated backend's limit) or the deadline, which is checked between
+# calls: a call's cost is bounded by its chunk.
 PROXQP_CHUNK = 15
 _SPARSE = {"osqp", "clarabel", "scs", "highs"}  # solvers that want sparse matrices
 # Solvers that ignore qpsolvers' ``initvals`` (HiGHS warns that it does; Clarabel does when

@@ -134,7 +134,7 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
         A path longer than this is recorded as a failure (a backend whose solutions never
         yield a usable basis would otherwise crawl on in minimal increments). Default:
         ``max(10 000, 20 k × segments)``, room for every node to change status a few times
-        per segment (the k = 400 chain's full cycle takes 1133 steps).
+        per segment (``springs.chain(400, seed=1)``'s full cycle takes 1133 steps).
     predict : bool, optional
         Take each step's basis from the last event's pivot (see :mod:`lcpfric.stepping`)
         before asking the backend. Default: what the backend's capabilities declare
