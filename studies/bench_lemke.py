@@ -11,7 +11,8 @@ punch is rigid and the half-plane has ν = 0.3, so normal and tangential respons
 Siconos friction problems of similar sizes.
 
 The baseline is ``scipy.linalg.lu_factor(M)`` timed in the same run, interleaved with the
-Lemke runs, median of ``--repeat``; the machine is noisy, so only the ratio is reported.
+Lemke runs, median of ``--repeat``, both on one BLAS thread (Lemke's default, and the goal's
+condition); the machine is noisy, so only the ratio is reported.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import scipy
 import scipy.linalg as sla
 
 from lcpfric import ContactProblem, solve
+from lcpfric.threads import blas_limit
 
 HERE = Path(__file__).resolve().parent
 # The goal: the ratio to one LU that Siconos' C lexicographic Lemke takes on friction LCPs of
@@ -103,16 +105,17 @@ def main(argv=None):
     ap.add_argument("--no-siconos", action="store_true")
     args = ap.parse_args(argv)
     rows = []
-    for k in args.sizes:
-        p = punch_problem(k)
-        rows.append(measure(p.name, p.lcp(), args.repeat))
-    if not args.no_siconos:
-        from lcpfric.io import data_dir, read_siconos
+    with blas_limit(1):  # the LU too (threadpoolctl): the goal's condition
+        for k in args.sizes:
+            p = punch_problem(k)
+            rows.append(measure(p.name, p.lcp(), args.repeat))
+        if not args.no_siconos:
+            from lcpfric.io import data_dir, read_siconos
 
-        for stem in ("FrictionContactProblem00071", "FrictionContactProblem00727"):
-            f = data_dir() / "fc2d" / f"{stem}.dat"
-            if f.is_file():
-                rows.append(measure(stem, read_siconos(f).lcp(), args.repeat))
+            for stem in ("FrictionContactProblem00071", "FrictionContactProblem00727"):
+                f = data_dir() / "fc2d" / f"{stem}.dat"
+                if f.is_file():
+                    rows.append(measure(stem, read_siconos(f).lcp(), args.repeat))
     head = ("| problem | n | pivots | found | natural residual | LU ms | Lemke ms | "
             "Lemke / LU | warm re-solve / LU (pivots) |")
     lines = [head, "|" + "---|" * 9]
@@ -129,7 +132,8 @@ def main(argv=None):
     out.write_text(
         "# Lemke vs one dense LU (same run)\n\n"
         f"numpy {np.__version__}, scipy {scipy.__version__}, Python {platform.python_version()},"
-        f" {platform.machine()}, repeat {args.repeat} (medians)\n\n" + table + "\n\n"
+        f" {platform.machine()}, one BLAS thread, repeat {args.repeat} (medians)\n\n"
+        + table + "\n\n"
         "Goal: the ratio to one LU of Siconos' C lexicographic Lemke, timed side by side with "
         "it on friction LCPs of eq. (43) (the same M and r, one BLAS thread) on another "
         "machine, not re-measured here (Siconos is not a dependency): 2.5–2.8× at n = 300, "
