@@ -1,10 +1,11 @@
 """Pinning the BLAS to a number of threads, cheaply and re-entrantly.
 
 Pivoting and the stepper's updates are memory-bound BLAS-2 operations; a multi-threaded
-BLAS only adds synchronisation to them (measured 4× slower on a busy 2-core machine). This
-uses threadpoolctl when it is installed, with one controller for the process (finding the
-BLAS libraries costs milliseconds, too much per solve), and does nothing inside a block that
-already holds the same limit.
+BLAS only adds synchronisation to them (Lemke on Siconos' fc2d 00727 measured 2.3× slower
+with OpenBLAS's default threads than on one, on a 2-core machine busy with two other
+processes; 1.6× when idle). This uses threadpoolctl when it is installed, with one controller
+for the process (finding the BLAS libraries costs about 1 ms, as much as a warm re-solve of a
+small problem), and does nothing inside a block that already holds the same limit.
 """
 
 from __future__ import annotations

@@ -9,8 +9,8 @@ threshold (the smallest λ₁ with slip on reloading, by bisection over λ₁). 
 C&B's −1.4445 … −0.4 and 0.4039 … 1.4391, reload threshold within 2 % of 3.1. It also runs
 every installed backend on the paper mesh and compares its events with Lemke's.
 
-Run: ``lcpfric study layer_convergence [--executor processes]`` (18 cases; 19 s wall
-serially as last measured, on a 2-core machine), or
+Run: ``lcpfric study layer_convergence [--executor processes]`` (18 cases; 31 s wall
+serially, measured with ``time`` on a 2-core machine), or
 ``python studies/layer_convergence.py [--quick]`` (refine ≤ 2).
 The study engine (:mod:`lcpfric.study`) journals each case as it finishes, so an interrupted
 run resumes and a case that raises is recorded; it writes
@@ -76,7 +76,7 @@ def one(case: dict) -> dict:
                 threshold_s=t3 - t2)
 
 
-BACKEND_SECONDS = 120  # per backend; the slowest that finishes takes about 1 s
+BACKEND_SECONDS = 120  # per backend; the slowest case that finishes took 0.8 s
 
 
 def backend(name: str) -> dict:

@@ -60,8 +60,9 @@ scaled units; given, no restarts), ``ray_restarts`` (2), ``check_every`` (25), `
 (1e-9), ``pivot_tol`` (1e-9: the smallest entry of the entering column, in the scaled
 problem's units, that may block), ``artificial_leaves_on_tie`` (True; False shows what the
 rule prevents), ``mixed`` (True), ``scale`` (True), ``blas_threads`` (1: every pivot is a
-memory-bound BLAS-2 operation and a multi-threaded BLAS only adds synchronisation, measured
-4× slower on a busy 2-core machine; applied through threadpoolctl when installed, n ≥ 200;
+memory-bound BLAS-2 operation and a multi-threaded BLAS only adds synchronisation: 00727
+measured 2.3× slower on a busy 2-core machine (:mod:`lcpfric.threads`); applied through
+threadpoolctl when installed, n ≥ 200;
 None leaves the BLAS alone). ``max_iter`` defaults to ``max(1000, 50 n)`` pivots;
 ``time_limit`` (seconds) stops the pivoting with ``Status.TIME_LIMIT`` (checked at every
 pivot and between starts).

@@ -94,8 +94,10 @@ class _Base:
             return out
         lu, piv = self.lu
         VX = V[self.X]
-        if V.ndim == 2 and V.shape[1] <= 3:  # column by column: measured 2× faster for 2–3
-            xX = np.empty(VX.shape, order="F")  # columns than OpenBLAS' multi-column path
+        # column by column (one BLAS thread, measured): for 2–3 columns 1.25–1.5× faster
+        # than OpenBLAS' multi-column path at n = 300, at n = 1200 1.2× for 2, 0.84× for 3
+        if V.ndim == 2 and V.shape[1] <= 3:
+            xX = np.empty(VX.shape, order="F")
             for j in range(V.shape[1]):
                 xX[:, j] = dgetrs(lu, piv, VX[:, j])[0]
         else:

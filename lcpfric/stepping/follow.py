@@ -144,8 +144,9 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
         Every threshold of the stepper (:class:`~lcpfric.stepping.Tolerances`).
     blas_threads : int or None
         BLAS threads while following (through threadpoolctl, when installed). The many
-        small factorizations of a path run fastest on one thread; multithreaded LU of a
-        few hundred unknowns can be 10–100× slower on a busy machine. None: leave as is.
+        small factorizations of a path run fastest on one thread (``springs.chain(100,
+        seed=1)``, n = 300: 2.2× slower with OpenBLAS's default threads on a 2-core machine
+        busy with two other processes, 1.4× when idle). None: leave as is.
     **native
         Passed to the backend.
     """
