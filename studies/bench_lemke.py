@@ -11,7 +11,8 @@ punch is rigid and the half-plane has ν = 0.3, so normal and tangential respons
 Siconos friction problems of similar sizes.
 
 The baseline is ``scipy.linalg.lu_factor(M)`` timed in the same run, interleaved with the
-Lemke runs, median of ``--repeat``; the machine is noisy, so only the ratio is reported.
+Lemke runs, median of ``--repeat``, both on one BLAS thread (Lemke's default, and the goal's
+condition); the machine is noisy, so only the ratio is reported.
 """
 
 from __future__ import annotations
@@ -26,8 +27,25 @@ import scipy
 import scipy.linalg as sla
 
 from lcpfric import ContactProblem, solve
+from lcpfric.threads import blas_limit
 
 HERE = Path(__file__).resolve().parent
+# The goal: the ratio to one LU that Siconos' C lexicographic Lemke takes on friction LCPs of
+# eq. (43), timed side by side with it (the same M and r, one BLAS thread) on another machine;
+# Siconos is not a dependency, so these are not re-measured here. n: (bound, as stated).
+GOAL = {300: (2.8, "2.5–2.8×"), 1200: (6.0, "6×")}
+
+
+def goal_lines(rows) -> list[str]:
+    """Each measured problem within 15 % of a goal's size against that goal."""
+    out = []
+    for n_goal, (bound, text) in GOAL.items():
+        for r in rows:
+            if abs(r["n"] - n_goal) <= 0.15 * n_goal:
+                met = "met" if r["ratio"] <= bound else "not met"
+                out.append(f"- {r['problem']} (n = {r['n']}): Lemke takes {r['ratio']:.1f}× one "
+                           f"LU; the goal at n = {n_goal} is {text}: {met}.")
+    return out
 
 
 def punch_problem(k: int, mu: float = 0.3, nu: float = 0.3, E: float = 1.0) -> ContactProblem:
@@ -87,16 +105,17 @@ def main(argv=None):
     ap.add_argument("--no-siconos", action="store_true")
     args = ap.parse_args(argv)
     rows = []
-    for k in args.sizes:
-        p = punch_problem(k)
-        rows.append(measure(p.name, p.lcp(), args.repeat))
-    if not args.no_siconos:
-        from lcpfric.io import data_dir, read_siconos
+    with blas_limit(1):  # the LU too (threadpoolctl): the goal's condition
+        for k in args.sizes:
+            p = punch_problem(k)
+            rows.append(measure(p.name, p.lcp(), args.repeat))
+        if not args.no_siconos:
+            from lcpfric.io import data_dir, read_siconos
 
-        for stem in ("FrictionContactProblem00071", "FrictionContactProblem00727"):
-            f = data_dir() / "fc2d" / f"{stem}.dat"
-            if f.is_file():
-                rows.append(measure(stem, read_siconos(f).lcp(), args.repeat))
+            for stem in ("FrictionContactProblem00071", "FrictionContactProblem00727"):
+                f = data_dir() / "fc2d" / f"{stem}.dat"
+                if f.is_file():
+                    rows.append(measure(stem, read_siconos(f).lcp(), args.repeat))
     head = ("| problem | n | pivots | found | natural residual | LU ms | Lemke ms | "
             "Lemke / LU | warm re-solve / LU (pivots) |")
     lines = [head, "|" + "---|" * 9]
@@ -113,10 +132,12 @@ def main(argv=None):
     out.write_text(
         "# Lemke vs one dense LU (same run)\n\n"
         f"numpy {np.__version__}, scipy {scipy.__version__}, Python {platform.python_version()},"
-        f" {platform.machine()}, repeat {args.repeat} (medians)\n\n" + table + "\n\n"
-        "Reference point (measured elsewhere, side by side on friction LCPs of eq. (43), the "
-        "same M and r, one BLAS thread): Siconos' C lexicographic Lemke takes 0.86× one LU "
-        "at n = 60, 2.5–2.8× at n = 300, 6× at n = 1200 and 20× at n = 2400.\n"
+        f" {platform.machine()}, one BLAS thread, repeat {args.repeat} (medians)\n\n"
+        + table + "\n\n"
+        "Goal: the ratio to one LU of Siconos' C lexicographic Lemke, timed side by side with "
+        "it on friction LCPs of eq. (43) (the same M and r, one BLAS thread) on another "
+        "machine, not re-measured here (Siconos is not a dependency): 2.5–2.8× at n = 300, "
+        "6× at n = 1200.\n\n" + "\n".join(goal_lines(rows)) + "\n"
     )
     return rows
 

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import functools
 import time
-import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -324,9 +323,7 @@ def run(case: Case, backend: str = "lemke", *, tol: float | None = None,
     t0 = time.perf_counter()
     try:
         lcp = case.lcp()  # inside: a problem the library refuses to build is its error
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            sol = lcpfric.solve(lcp, backend, tol=tol, time_limit=time_limit, **opts)
+        sol = lcpfric.solve(lcp, backend, tol=tol, time_limit=time_limit, **opts)
     except Exception as exc:  # a bug by the backend contract (item 4): recorded, not hidden
         return Verdict(case.name, backend, "error", f"{type(exc).__name__}: {exc}"[:200],
                        tol=ctol, guaranteed_miss=case.guaranteed,
@@ -1025,7 +1022,7 @@ def large_files() -> list[str]:
 
 def large_cases(only: str | None = None) -> list[Case]:
     """The Siconos fc2d problems with n > 300 (slow): unit, × 1e-8 and row/column scaled
-    copies (1 … 10 s per solve today; the 6060-unknown one took 75 s at commit 9d6d381)."""
+    copies."""
     out = []
     for c in gen_siconos(large=True, only=only):
         out += [c, *(x for x in lcp_copies(c) if x.scaling.label in ("x1e-08", "rc"))]

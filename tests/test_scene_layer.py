@@ -4,7 +4,6 @@ x < 0; stick on unloading until λ = −2.057, then back slip on x > 0; no slip 
 reload threshold λ₁ = 3.051 (C&B 3.1)."""
 
 import os
-import warnings
 
 import numpy as np
 import pytest
@@ -299,9 +298,8 @@ def test_qp_backends_reproduce_lemkes_events(paper, qp_backend, request, toleran
         request.applymarker(pytest.mark.xfail(strict=False, raises=lcpfric.SolveFailed,
                                               reason=tolerance.fragile["layer"]))
     sc, ref = paper
-    # the slowest backend took 10 s (cvxpy, to fail) on a busy 2-core machine: 30 s is 3×
-    with warnings.catch_warnings(), time_limit(30):
-        warnings.simplefilter("ignore")  # solver banners and warm-start notices
+    # the slowest backend took 0.6 s (cvxpy, to fail; pytest --durations=0): 30 s is 50×
+    with time_limit(30):
         res = run(sc, qp_backend, tol=tolerance.solve, **tolerance.options())
     row = backend_rows(ref, {qp_backend: res})[1]  # row 0 is Lemke's, the reference
     assert row["same_sequence"] == "yes"

@@ -193,7 +193,11 @@ def _not_found(name: object, what: str = "backend") -> BackendNotFound:
 def require_backend(name: str, what: str = "backend") -> None:
     """Raise :class:`~lcpfric.BackendNotFound` unless ``name`` is installed here (the message
     begins with ``what``, e.g. a command-line option's name)."""
-    if name not in available_backends():
+    entry = BACKENDS.get(name) if isinstance(name, str) else None
+    # a registry name is checked without listing qpsolvers' solvers: importing qpsolvers
+    # imports every solver it finds, none of which a registry backend needs
+    installed = _installed(entry) if entry is not None else name in _qpsolvers_names()
+    if not installed:
         raise _not_found(name, what)
 
 
@@ -211,7 +215,7 @@ def _resolve(name: str) -> tuple[BackendFunction, dict]:
 
 def default_time_limit(n: int) -> float:
     """The time limit of a solve of size ``n`` when none is given: 10 s plus 2 µs per entry
-    of ``M`` (12 s at n = 1000, 83 s at n = 6000). A solve that needs more is not an
+    of ``M`` (12 s at n = 1000, 82 s at n = 6000). A solve that needs more is not an
     interactive call; one that makes no progress stops in seconds instead of running on."""
     return 10.0 + 2e-6 * float(n) ** 2
 
@@ -223,7 +227,7 @@ def _check_time_limit(time_limit: object, n: int) -> float:
 @functools.lru_cache(maxsize=256)
 def _signature(fn: BackendFunction) -> tuple[frozenset, bool, tuple]:
     """``(names, takes **kwargs, keyword-only options)`` of a backend function (cached: an
-    inspection costs 0.1 ms, as much as a warm re-solve of a small problem)."""
+    inspection costs 0.07 ms, a tenth of a warm re-solve of a one-node problem)."""
     try:
         params = inspect.signature(fn).parameters
     except (TypeError, ValueError):

@@ -134,7 +134,7 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
         A path longer than this is recorded as a failure (a backend whose solutions never
         yield a usable basis would otherwise crawl on in minimal increments). Default:
         ``max(10 000, 20 k × segments)``, room for every node to change status a few times
-        per segment (the k = 400 chain's full cycle takes 1133 steps).
+        per segment (``springs.chain(400, seed=1)``'s full cycle takes 1133 steps).
     predict : bool, optional
         Take each step's basis from the last event's pivot (see :mod:`lcpfric.stepping`)
         before asking the backend. Default: what the backend's capabilities declare
@@ -144,8 +144,9 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
         Every threshold of the stepper (:class:`~lcpfric.stepping.Tolerances`).
     blas_threads : int or None
         BLAS threads while following (through threadpoolctl, when installed). The many
-        small factorizations of a path run fastest on one thread; multithreaded LU of a
-        few hundred unknowns can be 10–100× slower on a busy machine. None: leave as is.
+        small factorizations of a path run fastest on one thread (``springs.chain(100,
+        seed=1)``, n = 300: 2.2× slower with OpenBLAS's default threads on a 2-core machine
+        busy with two other processes, 1.4× when idle). None: leave as is.
     **native
         Passed to the backend.
     """
