@@ -147,9 +147,10 @@ def write_report(result: LayerResult, out_dir: str, *, threshold: float | None =
     slip_zone_figure(result, out_dir)
     sc, p = result.scene, result.scene.params
     lam1 = result.lambda1
-    overlay = (f"the black line is the same history on a mesh {fine.refine} times finer "
-               f"({fine.nodes} contact nodes), close to mesh-converged: where the two "
-               f"differ, the difference is this mesh's discretisation error"
+    overlay = (f"the black line is the same history on the mesh of refine {fine.refine} "
+               f"({fine.nodes} contact nodes, every interval of the paper's mesh split in "
+               f"{fine.refine}), close to mesh-converged: where the two differ, the "
+               f"difference is this mesh's discretisation error"
                if fine is not None else "no mesh-converged solution is drawn")
     applies = ("the published slip zones, onsets and reload behaviour are those for "
                f"λ₁ = {LAMBDA1:g}, drawn and compared because this run has that amplitude"
