@@ -17,15 +17,13 @@ from lcpfric.scenes.layer import (
     COMNINOU_BARBER,
     LAMBDA1,
     PAPER,
-    converged,
     layer,
     reference,
     reload_threshold,
     run,
     slip_zones,
-    tractions,
-    write_converged,
 )
+from lcpfric.scenes.layer_tractions import converged, tractions, write_converged
 from lcpfric.scenes.report import backend_rows, comparison_rows, event_rows
 from lcpfric.testing import time_limit
 

@@ -28,10 +28,10 @@ from .layer import (
     POINTS,
     SEGMENTS,
     LayerResult,
-    Tractions,
     reference,
     slip_zones,
 )
+from .layer_tractions import Tractions
 
 __all__ = ["traction_figures", "slip_zone_figure"]
 _ZONE_KEY = {0: "zone_A", 1: "zone_B"}

@@ -22,15 +22,14 @@ import numpy as np
 from ..stepping import EventKind
 from .layer import (
     COMNINOU_BARBER,
-    CONVERGED_REFINE,
     DEPENDS,
     LAMBDA1,
     PAPER,
     SEGMENTS,
     LayerResult,
-    Tractions,
     reference,
 )
+from .layer_tractions import Tractions
 
 __all__ = ["event_rows", "comparison_rows", "backend_rows", "markdown_table",
            "write_report"]
@@ -139,8 +138,8 @@ def write_report(result: LayerResult, out_dir: str, *, threshold: float | None =
     ``fine``: the mesh-converged tractions of the same history drawn over the run's (None:
     none drawn); ``recovery``: how the run's tractions are recovered from its nodal forces
     (:func:`lcpfric.fem.tractions`)."""
-    from .layer import tractions
     from .layer_figures import slip_zone_figure, traction_figures
+    from .layer_tractions import tractions
 
     os.makedirs(out_dir, exist_ok=True)
     traction_figures(result, out_dir, tractions(result, recovery), fine)
@@ -204,10 +203,11 @@ def write_report(result: LayerResult, out_dir: str, *, threshold: float | None =
 def fine_tractions(result: LayerResult, recovery: str = "lumped",
                    refine: int | None = None) -> Tractions | None:
     """The mesh-converged tractions of ``result``'s history: with ``refine`` None, the
-    committed ones (mesh :data:`~lcpfric.scenes.layer.CONVERGED_REFINE`) where they are of
+    committed ones (mesh :data:`~lcpfric.scenes.layer_tractions.CONVERGED_REFINE`) where they are of
     the same scene and history, else that mesh is run now (if finer than the run's);
     ``refine = 0``: none. Always with Lemke, the reference backend."""
-    from .layer import converged, layer, run, tractions
+    from .layer import layer, run
+    from .layer_tractions import CONVERGED_REFINE, converged, tractions
 
     p = result.scene.params
     if refine == 0:
