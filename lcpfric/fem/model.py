@@ -91,6 +91,22 @@ class Built:
     problem: ContactProblem
     loading: Loading
 
+    @property
+    def regions(self) -> dict[str, np.ndarray]:
+        """Each contact region's name → its nodes' indices in the problem's node order (the
+        regions in order, each region's contactor nodes in order)."""
+        out, s = {}, 0
+        for name, r in zip(self.model.region_names, self.model.regions, strict=True):
+            out[name] = np.arange(s, s + r.a.size)
+            s += r.a.size
+        return out
+
+    @property
+    def measure(self) -> np.ndarray:
+        """Each contact node's tributary measure (length; ring area in axisymmetry), in the
+        problem's node order: a force over it is a traction (:func:`lcpfric.fem.tractions`)."""
+        return np.concatenate([r.measure for r in self.model.regions])
+
     def recover(self, state, load: float | None = None, *,
                 recovery: str = "lumped") -> fields.Fields:
         """The fields of every body at ``state`` (:meth:`ContactModel.recover`)."""

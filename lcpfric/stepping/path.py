@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -189,6 +190,14 @@ class Path:
     def loads(self) -> np.ndarray:
         return np.array([s.load for s in self.steps])
 
+    @cached_property
+    def energy(self):
+        """Slip increments, frictional dissipation and the wear indicator per step and node
+        (:class:`~lcpfric.stepping.energy.Energy`; exact on sensitivity steps)."""
+        from .energy import energy
+
+        return energy(self.steps)
+
     def events(self, kinds=None) -> list[tuple[Step, Event]]:
         """``(step, event)`` in order, breakdowns included; ``kinds`` filters."""
         out = []
@@ -206,11 +215,12 @@ class Path:
                             index=pd.Index([s.index for s in self.steps], name="step"))
 
     def to_frame(self):
-        """The tidy table: one row per step and node."""
+        """The tidy table: one row per step and node (with the step's ``dslip``,
+        ``dissipation`` and ``wear`` of :attr:`energy`)."""
         pd = require("pandas", "studies", "Path.to_frame()")
 
-        rows = []
-        for s in self.steps:
+        rows, en = [], self.energy
+        for j, s in enumerate(self.steps):
             how = {c.node: c.how for c in s.event.changes}
             bd = s.breakdown
             for i, st in enumerate(s.status):
@@ -221,6 +231,8 @@ class Path:
                     node=i, status=st.value, change=how.get(i, ""),
                     predicted=any(c.node == i and c.predicted for c in s.event.changes),
                     P=s.P[i], S_T=s.S_T[i], D_n=s.D_n[i], slip=s.slip[i],
+                    dslip=en.dslip[j, i], dissipation=en.dissipation[j, i],
+                    wear=en.wear[j, i],
                     basis_source=s.basis_source.value, rate_solutions=s.rate_solutions,
                     iterations=s.iterations, solve_time=s.solve_time,
                     backend=self.backend, strategy=self.strategy,
