@@ -61,7 +61,7 @@ def event_rows(result: LayerResult) -> list[dict]:
     """One row per status change: the λ at which it happens, the segment, the node."""
     rows, x = [], result.scene.x
     for s in result.path.steps:
-        if s.event.kind is EventKind.PRELOAD:
+        if s.event.kind in (EventKind.PRELOAD, EventKind.START):
             continue
         for c in s.event.changes:
             rows.append({"λ": float(s.load), "segment": SEGMENTS[s.segment],
@@ -107,7 +107,8 @@ def comparison_rows(result: LayerResult, threshold: float | None = None) -> list
 def _event_loads(result: LayerResult) -> list[tuple]:
     """``(segment, node, new status, λ)`` of every status change, in order."""
     return [(s.segment, c.node, c.after, s.load) for s in result.path.steps
-            if s.event.kind is not EventKind.PRELOAD for c in s.event.changes]
+            if s.event.kind not in (EventKind.PRELOAD, EventKind.START)
+            for c in s.event.changes]
 
 
 def backend_rows(reference: LayerResult, others: dict) -> list[dict]:

@@ -15,10 +15,12 @@ the step have closed forms, the trapezoidal rule on the step's two ends:
   totals) it is ``∫ p |ds|``, pressure times slip, per unit contact area
   (:meth:`Energy.wear_per_area`).
 
-These are exact on every sensitivity step. The preload step starts from the unloaded state
-(zero forces and slip) and the fixed-increment strategy solves each increment's end only;
-for them the same rule is exact when the statuses of the step's end hold throughout it (a
-proportional preload with no initial gaps, say) and an approximation otherwise.
+These are exact on every sensitivity step. A path that continues from a state
+(``follow(..., start=)``) begins with that state, a step of no increment. The preload step
+starts from the unloaded state (zero forces and slip) and the fixed-increment strategy
+solves each increment's end only; for them the same rule is exact when the statuses of the
+step's end hold throughout it (a proportional preload with no initial gaps, say) and an
+approximation otherwise.
 """
 
 from __future__ import annotations
@@ -83,11 +85,18 @@ class Energy:
 
 def energy(steps) -> Energy:
     """The :class:`Energy` of a path's ``steps`` (module docstring for the rules)."""
+    from .path import EventKind
+
     P = np.array([s.P for s in steps], dtype=float)
     S = np.abs(np.array([s.S_T for s in steps], dtype=float))
     slip = np.array([s.slip for s in steps], dtype=float)
-    zero = np.zeros((1, P.shape[1]))
-    prev = lambda a: np.vstack([zero, a[:-1]])  # noqa: E731 - the state at each step's start
+    # the state at each step's start: the unloaded body before a preload, the given state
+    # itself before a path's START (no increment: that state's slip is another path's)
+    cont = bool(steps) and steps[0].event.kind is EventKind.START
+
+    def prev(a):
+        return np.vstack([a[:1] if cont else np.zeros((1, a.shape[1])), a[:-1]])
+
     ds = slip - prev(slip)
     size = np.abs(ds)
     return Energy(dslip=ds, dissipation=0.5 * size * (S + prev(S)),

@@ -11,10 +11,10 @@ import numpy as np
 
 from ..backends import capabilities
 from ..errors import InputError, SolveFailed
-from ..problem import ContactProblem
+from ..problem import ContactProblem, ContactState
 from ..threads import blas_limit
 from .loads import LoadHistory
-from .path import Change, Event, EventKind, Path
+from .path import Change, Event, EventKind, Path, Step
 from .run import (
     Failed,
     OnBreakdown,
@@ -86,7 +86,7 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
            on_breakdown: str = "continue", min_increment: float = 1e-9,
            blas_threads: int | None = 1, max_steps: int | None = None,
            predict: bool | None = None, time_limit: float | None = None,
-           tolerances: Tolerances = DEFAULT, **native) -> Path:
+           tolerances: Tolerances = DEFAULT, start=None, **native) -> Path:
     """Follow ``history`` on ``problem`` and return the :class:`~lcpfric.Path`.
 
     Returns a :class:`~lcpfric.stepping.Path` (see :mod:`lcpfric.stepping.path`); for
@@ -142,6 +142,16 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
         the others, so that each finds its own basis.
     tolerances : Tolerances
         Every threshold of the stepper (:class:`~lcpfric.stepping.Tolerances`).
+    start : Path, Step or ContactState, optional
+        Continue from this state instead of applying the preload to the unloaded body:
+        the last step of a :class:`~lcpfric.stepping.Path`, a :class:`~lcpfric.stepping.Step`
+        or a :class:`~lcpfric.problem.ContactState` (forces, gaps, accumulated slip and
+        rigid motion, e.g. one a user builds). ``history`` must start at its load. The new
+        path's first step is that state (:attr:`EventKind.START`, no solve). From a path or
+        a step the last basis comes too, so a history followed in two parts gives the steps
+        of one part, to round-off; a ContactState carries no basis, so the first step finds
+        its basis as at a segment's start after a solve (the rate problem, or a trial
+        solve).
     blas_threads : int or None
         BLAS threads while following (through threadpoolctl, when installed). The many
         small factorizations of a path run fastest on one thread (``springs.chain(100,
@@ -182,11 +192,12 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
             10_000, 20 * problem.k * len(history.segments)),
         deadline=deadline(time_limit), level=data_level(problem, history),
         tolerances=tolerances)
+    origin = _start(problem, history, start)
     run = Run(settings)
     failure = stopped = None
     with blas_limit(blas_threads):
         try:
-            stopped = _follow(run, strategy, first_increment, increments)
+            stopped = _follow(run, strategy, first_increment, increments, origin)
         except Failed as exc:
             failure = exc.failure
     path = Path(problem, history, name, strategy.value, _with_changes(run.steps), failure,
@@ -197,17 +208,62 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
     return path
 
 
-def _follow(run: Run, strategy: Strategy, first_increment, increments):
-    """The preload, then every segment; returns the breakdown it stopped at, if any."""
+def _start(problem: ContactProblem, history: LoadHistory, start):
+    """``(state, basis or None, statuses)`` that ``start`` gives (None: the preload)."""
+    if start is None:
+        return None
+    if isinstance(start, Path):
+        if not start.steps:
+            raise InputError("start: the path has no steps")
+        start = start.steps[-1]
+    if isinstance(start, Step):
+        state = ContactState(start.load, start.P, start.S_T, start.D_n, start.slip, start.q)
+        basis, status = np.asarray(start.basis, bool), start.status
+    elif isinstance(start, ContactState):
+        state, basis = start, None
+        status = None
+    else:
+        raise InputError(f"start: expected a Path, a Step or a ContactState, got "
+                         f"{type(start).__name__}")
+    k, m = problem.k, problem.m
+    for name, v, n in (("P", state.P, k), ("S_T", state.S_T, k), ("gap", state.gap, k),
+                       ("slip", state.slip, k), ("q", state.q, m)):
+        v = np.asarray(v, dtype=float)
+        if v.shape != (n,) or not np.all(np.isfinite(v)):
+            raise InputError(f"start: {name} must be {n} finite values for this problem, got "
+                             f"shape {v.shape}")
+    if basis is not None and basis.shape != (problem.layout.n,):
+        raise InputError(f"start: its basis has {basis.size} entries, the problem's LCP "
+                         f"{problem.layout.n}: a state of another problem?")
+    if not np.isclose(state.load, history.start, rtol=1e-12, atol=1e-300):
+        raise InputError(f"start: the state is at λ = {state.load:.12g}, but the history "
+                         f"starts at λ = {history.start:.12g}")
+    return state, basis, status
+
+
+def _follow(run: Run, strategy: Strategy, first_increment, increments, origin=None):
+    """The preload (or the given start), then every segment; returns the breakdown it
+    stopped at, if any."""
     s = run.settings
     problem, history = s.problem, s.history
     lam0 = history.start
-    lcp = run.lcp(None, lam0)
-    sol = run.solve(lcp, lam0)
-    state = problem.advance(None, sol, lam0)
-    run.record(-1, lam0, lam0, Event(EventKind.PRELOAD),
-               sol.basis if sol.basis is not None else np.zeros(lcp.n, bool),
-               node_status(lcp, sol.w, sol.z, cert_tol=s.tol, tol=s.tolerances.status), state)
+    if origin is None:
+        lcp = run.lcp(None, lam0)
+        sol = run.solve(lcp, lam0)
+        state = problem.advance(None, sol, lam0)
+        run.record(-1, lam0, lam0, Event(EventKind.PRELOAD),
+                   sol.basis if sol.basis is not None else np.zeros(lcp.n, bool),
+                   node_status(lcp, sol.w, sol.z, cert_tol=s.tol, tol=s.tolerances.status),
+                   state)
+    else:
+        state, basis, status = origin
+        lay = problem.layout
+        if status is None:  # a bare state: closed nodes stick, the others are open
+            lcp = run.lcp(state, lam0)
+            w0, z0 = lay.point(state.P, state.S_T, state.gap)
+            status = node_status(lcp, w0, z0, tol=s.tolerances.status)
+        run.record(-1, lam0, 0.0, Event(EventKind.START),
+                   basis if basis is not None else lay.basis(status), status, state)
     row = STRATEGIES[strategy]
     for seg, (a, b) in enumerate(history.segments):
         arg = row.argument(a, b, first_increment, increments)

@@ -25,6 +25,7 @@ class EventKind(enum.Enum):
     """What ends a step (or, for the breakdown kinds, what was found at its start)."""
 
     PRELOAD = "preload"  # the first increment: unloaded body → preload + λ₀ pattern
+    START = "start"  # a path that continues from a given state: that state, no solve
     STATUS_CHANGE = "status change"  # the ratio test's next event
     SEGMENT_END = "segment end"
     INCREMENT = "increment"  # a fixed increment with no status change
