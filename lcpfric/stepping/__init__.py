@@ -8,8 +8,9 @@ strategy table), :mod:`~lcpfric.stepping.segment` (one segment of each strategy)
 values), :mod:`~lcpfric.stepping.sensitivity` (statuses, ``C⁻¹g``, the ratio test),
 :mod:`~lcpfric.stepping.basis` (factorizations along a path of bases),
 :mod:`~lcpfric.stepping.tolerances` (every threshold), :mod:`~lcpfric.stepping.loads`,
-:mod:`~lcpfric.stepping.path` and :mod:`~lcpfric.stepping.energy` (dissipation, slip and
-wear per step and node, ``Path.energy``).
+:mod:`~lcpfric.stepping.path`, :mod:`~lcpfric.stepping.energy` (dissipation, slip and
+wear per step and node, ``Path.energy``) and :mod:`~lcpfric.stepping.cycles` (the cycles of
+a periodic history and its steady response, ``Path.cycles()``, ``Path.steady_state()``).
 
 ``strategy="sensitivity"`` (docs/formulation.md §5). From the state at ``λ_t`` the increment LCP
 has ``r(Δλ) = r₀ + Δλ g`` (``g = dr/dλ``, eq. (56), signed by the segment's direction). Each
@@ -55,6 +56,7 @@ slips one way, so the steps reproduce the quasi-static path exactly.
 basis changes wherever it will inside an increment (the paper's point).
 """
 
+from .cycles import Cycle, Response, SteadyState
 from .energy import Energy
 from .follow import STRATEGIES, follow
 from .loads import LoadHistory
@@ -65,5 +67,5 @@ from .tolerances import Tolerances
 __all__ = [
     "follow", "STRATEGIES", "Strategy", "OnFailure", "OnBreakdown", "Tolerances",
     "LoadHistory", "Path", "Step", "Event", "EventKind", "Change", "Failure", "BasisSource",
-    "Energy",
+    "Energy", "Cycle", "Response", "SteadyState",
 ]

@@ -208,6 +208,20 @@ class Path:
                     out.append((s, e))
         return out
 
+    def cycles(self, period: float | None = None):
+        """The cycles of a periodic history, each with its dissipation, net and total slip
+        per node and statuses (:func:`lcpfric.stepping.cycles.cycles`)."""
+        from .cycles import cycles
+
+        return cycles(self, period)
+
+    def steady_state(self, rtol: float = 1e-8, period: float | None = None):
+        """Shakedown, cyclic slip, ratcheting or not yet steady, and from which cycle
+        (:func:`lcpfric.stepping.cycles.steady_state`)."""
+        from .cycles import steady_state
+
+        return steady_state(self, rtol, period)
+
     def status(self):
         """A DataFrame: one row per step, one column per node, the status during the step."""
         pd = require("pandas", "studies", "Path.status()")
