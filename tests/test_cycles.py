@@ -1,6 +1,5 @@
 """The cycles of a periodic history and its steady response (lcpfric.stepping.cycles)."""
 
-import numpy as np
 import pytest
 
 import lcpfric
