@@ -108,3 +108,24 @@ def test_the_reload_threshold_is_where_the_response_changes(scene):
     assert below < thr <= above
     assert _cycled(scene, below, 2).steady_state().response is Response.SHAKEDOWN
     assert _cycled(scene, above, 2).steady_state().response is Response.CYCLIC_SLIP
+
+
+def test_follow_until_steady_stops_at_the_first_repeating_cycle(scene):
+    """At λ₁ = 3.2 the second cycle repeats the first's end state: ``until="steady"`` stops
+    there, with the steps of two cycles followed in one go; a budget of one cycle leaves
+    it not yet steady."""
+    lam = 3.2
+    steady = lcpfric.follow(scene.problem, [0, lam, -lam, lam], until="steady",
+                            first_increment=0.01 * lam)
+    assert steady.history.cycles == 2
+    two = _cycled(scene, lam, 2)
+    assert len(steady.steps) == len(two.steps)
+    assert [s.load for s in steady.steps] == pytest.approx([s.load for s in two.steps],
+                                                           abs=1e-12)
+    assert steady.steady_state().response is Response.CYCLIC_SLIP
+    short = lcpfric.follow(scene.problem, [0, lam, -lam, lam], until="steady", max_cycles=1,
+                           first_increment=0.01 * lam)
+    assert short.history.cycles == 1
+    assert short.steady_state().response is Response.NOT_STEADY
+    with pytest.raises(InputError, match="until"):
+        lcpfric.follow(scene.problem, [0, lam], until="forever")

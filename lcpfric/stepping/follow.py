@@ -86,7 +86,8 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
            on_breakdown: str = "continue", min_increment: float = 1e-9,
            blas_threads: int | None = 1, max_steps: int | None = None,
            predict: bool | None = None, time_limit: float | None = None,
-           tolerances: Tolerances = DEFAULT, start=None, **native) -> Path:
+           tolerances: Tolerances = DEFAULT, start=None, until: str | None = None,
+           max_cycles: int = 20, **native) -> Path:
     """Follow ``history`` on ``problem`` and return the :class:`~lcpfric.Path`.
 
     Returns a :class:`~lcpfric.stepping.Path` (see :mod:`lcpfric.stepping.path`); for
@@ -142,6 +143,14 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
         the others, so that each finds its own basis.
     tolerances : Tolerances
         Every threshold of the stepper (:class:`~lcpfric.stepping.Tolerances`).
+    until : {None, "steady"}
+        ``"steady"``: traverse the history's values (the pass ``values[0] → … →
+        values[-1]``, repeated as with ``LoadHistory(values, cycles=…)``) until the response
+        settles (:meth:`Path.steady_state` says shakedown, cyclic slip or ratcheting: the
+        state at a cycle's end repeats the one before), at most ``max_cycles`` times; the
+        path's ``history`` has the cycles run. None: the history as given.
+    max_cycles : int
+        The cycle budget of ``until="steady"`` (default 20).
     start : Path, Step or ContactState, optional
         Continue from this state instead of applying the preload to the unloaded body:
         the last step of a :class:`~lcpfric.stepping.Path`, a :class:`~lcpfric.stepping.Step`
@@ -171,6 +180,11 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
     if time_limit is not None and not (isinstance(time_limit, int | float)
                                        and time_limit > 0):
         raise InputError(f"time_limit: must be seconds > 0, got {time_limit!r}")
+    if until not in (None, "steady"):
+        raise InputError(f"until: expected None or 'steady', got {until!r}")
+    _positive_int("max_cycles", max_cycles)
+    if until == "steady":
+        history = LoadHistory(history.values, history.times, cycles=int(max_cycles))
     strategy = as_option(Strategy, "strategy", strategy)
     on_failure = as_option(OnFailure, "on_failure", on_failure)
     on_breakdown = as_option(OnBreakdown, "on_breakdown", on_breakdown)
@@ -197,9 +211,12 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
     failure = stopped = None
     with blas_limit(blas_threads):
         try:
-            stopped = _follow(run, strategy, first_increment, increments, origin)
+            stopped = _follow(run, strategy, first_increment, increments, origin,
+                              until == "steady")
         except Failed as exc:
             failure = exc.failure
+    if until == "steady":
+        history = _cycles_run(history, run.steps[-1].time)
     path = Path(problem, history, name, strategy.value, _with_changes(run.steps), failure,
                 stopped)
     if failure is not None and on_failure is OnFailure.RAISE:
@@ -241,8 +258,33 @@ def _start(problem: ContactProblem, history: LoadHistory, start):
     return state, basis, status
 
 
-def _follow(run: Run, strategy: Strategy, first_increment, increments, origin=None):
-    """The preload (or the given start), then every segment; returns the breakdown it
+def _period_end(history: LoadHistory, seg: int) -> int | None:
+    """The number of cycles complete when segment ``seg`` ends, if it ends one (else None)."""
+    t0, T = history.times[0], history.times[-1] - history.times[0]
+    c = (history.knot_times[seg + 1] - t0) / T
+    return int(round(c)) if abs(c - round(c)) < 1e-9 and round(c) >= 1 else None
+
+
+def _cycles_run(history: LoadHistory, t_end: float) -> LoadHistory:
+    """``history`` cut to the cycles complete at pseudo-time ``t_end``."""
+    t0, T = history.times[0], history.times[-1] - history.times[0]
+    n = max(1, int(round((t_end - t0) / T)))
+    return LoadHistory(history.values, history.times, cycles=n)
+
+
+def _settled(run: Run) -> bool:
+    """Whether the cycles followed so far have a steady response."""
+    from .cycles import Response, steady_state
+
+    s = run.settings
+    path = Path(s.problem, s.history, "", "", tuple(run.steps))
+    return steady_state(path).response is not Response.NOT_STEADY
+
+
+def _follow(run: Run, strategy: Strategy, first_increment, increments, origin=None,
+            until_steady: bool = False):
+    """The preload (or the given start), then every segment (with ``until_steady``, up to
+    the end of the first cycle that repeats the one before); returns the breakdown it
     stopped at, if any."""
     s = run.settings
     problem, history = s.problem, s.history
@@ -270,4 +312,6 @@ def _follow(run: Run, strategy: Strategy, first_increment, increments, origin=No
         state, stopped = row.segment(run, state, seg, a, b, arg)
         if stopped is not None:
             return stopped
+        if until_steady and (_period_end(history, seg) or 0) >= 2 and _settled(run):
+            return None
     return None
