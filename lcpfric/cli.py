@@ -61,6 +61,8 @@ def _check_run_args(args) -> None:
         raise InputError(f"--refine: must be an integer ≥ 1, got {args.refine}")
     if args.lambda1 is not None and not (math.isfinite(args.lambda1) and args.lambda1 > 0):
         raise InputError(f"--lambda1: must be a finite number > 0, got {args.lambda1}")
+    if args.cycles != "steady" and not (args.cycles.isdigit() and int(args.cycles) >= 1):
+        raise InputError(f"--cycles: must be an integer ≥ 1 or 'steady', got {args.cycles!r}")
     if args.converged is not None and args.converged < 0:
         raise InputError(f"--converged: must be an integer ≥ 0, got {args.converged}")
     require_backend(args.backend, "--backend")
@@ -145,6 +147,10 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--lambda1", type=float, default=None,
                    help="the load amplitude λ₁ of the history 0 → λ₁ → −λ₁ → λ₁ (default: "
                         "the paper's, 2.353)")
+    r.add_argument("--cycles", default="1", metavar="N|steady",
+                   help="traverse the history N times (then → −λ₁ → λ₁ each time), or until "
+                        "the response is steady (at most 20); N ≥ 2 adds the periodic "
+                        "response to the report (default: %(default)s, the paper's history)")
     r.add_argument("--out", default=None,
                    help="a directory for report.md and its figures (default: none written)")
     r.add_argument("--recovery", choices=("lumped", "consistent"), default="lumped",

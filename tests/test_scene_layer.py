@@ -320,6 +320,7 @@ def test_cli_writes_the_report(tmp_path, capsys):
         assert symbol in first, symbol
     assert "305 contact nodes" in text  # the committed converged tractions are drawn
     assert "for λ₁ = 2.353, drawn and compared" in first
+    assert "## Periodic response" not in text and not (out / "cycles.png").exists()
 
 
 def test_cli_report_of_another_amplitude_compares_only_what_applies(tmp_path, capsys):
@@ -333,6 +334,23 @@ def test_cli_report_of_another_amplitude_compares_only_what_applies(tmp_path, ca
     text = (out / "report.md").read_text(encoding="utf-8")
     assert "is not the paper's 2.353" in text
     assert "77 contact nodes" in text  # the overlay of --converged 2, run for this history
+
+
+def test_cli_report_of_a_periodic_history(tmp_path, capsys):
+    """``--cycles steady`` at λ₁ = 3.2: the report classifies the response (cyclic slip,
+    steady from the second cycle), tabulates each cycle and draws cycles.png; the paper's
+    single history (the default) has no such section."""
+    out = tmp_path / "layer"
+    argv = ["run", "layer", "--lambda1", "3.2", "--cycles", "steady", "--converged", "0",
+            "--out", str(out)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "**cyclic slip**, from cycle 2 on" in printed
+    text = (out / "report.md").read_text(encoding="utf-8")
+    assert "## Periodic response" in text and "(cycles.png)" in text
+    assert (out / "cycles.png").stat().st_size > 0
+    rows = [ln for ln in text.splitlines() if ln.startswith("| 1 |") or ln.startswith("| 2 |")]
+    assert len(rows) == 2 and all(r.count("|") == 6 for r in rows)  # 5 columns each
 
 
 def test_figures_draw_the_published_zones_only_at_their_amplitude():
@@ -360,6 +378,8 @@ def test_figures_draw_the_published_zones_only_at_their_amplitude():
     (["run", "layer", "--backend", "nonesuch"], "nonesuch"),
     (["run", "layer", "--lambda1", "-1"], "--lambda1"),
     (["run", "nonesuch"], "unknown"),
+    (["run", "layer", "--cycles", "0"], "--cycles"),
+    (["run", "layer", "--cycles", "often"], "--cycles"),
 ])
 def test_cli_bad_arguments_exit_2(argv, words, capsys):
     assert main(argv) == 2

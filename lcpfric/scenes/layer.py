@@ -316,17 +316,23 @@ def _one_blas_thread():
 
 
 def run(scene: LayerScene, backend="lemke", *, lambda1: float | None = None, tol=1e-10,
-        **native) -> LayerResult:
-    """Follow the scene's history (or the same history with amplitude ``lambda1``)."""
+        cycles: int | str = 1, **native) -> LayerResult:
+    """Follow the scene's history (or the same history with amplitude ``lambda1``);
+    ``cycles``: how many times (``0 → λ₁ → −λ₁ → λ₁``, then ``→ −λ₁ → λ₁`` each time), or
+    ``"steady"``: until the response settles (``follow(..., until="steady")``, at most 20)."""
     from ..stepping import follow
 
-    hist, h0 = scene.history, scene.first_increment
-    if lambda1 is not None:
-        if not (np.isfinite(lambda1) and lambda1 > 0):
-            raise InputError(f"lambda1: must be finite and > 0, got {lambda1!r}")
-        hist, h0 = LoadHistory([0.0, lambda1, -lambda1, lambda1]), 0.01 * lambda1
+    lam = scene.params["lambda1"] if lambda1 is None else lambda1
+    if not (np.isfinite(lam) and lam > 0):
+        raise InputError(f"lambda1: must be finite and > 0, got {lambda1!r}")
+    if not (cycles == "steady" or isinstance(cycles, int | np.integer) and cycles >= 1):
+        raise InputError(f"cycles: must be an integer ≥ 1 or 'steady', got {cycles!r}")
+    n = 1 if cycles == "steady" else int(cycles)
+    hist = LoadHistory([0.0, lam, -lam, lam], cycles=n)
+    until = "steady" if cycles == "steady" else None
     with _one_blas_thread():  # many small dense LUs: threads only cost on a busy machine
-        path = follow(scene.problem, hist, backend, first_increment=h0, tol=tol, **native)
+        path = follow(scene.problem, hist, backend, first_increment=0.01 * lam, tol=tol,
+                      until=until, **native)
     return summarize(scene, path)
 
 

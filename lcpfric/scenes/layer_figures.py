@@ -7,6 +7,8 @@
 * :func:`slip_zone_figure`: ``slip_zones.png``, the slip zones as bands in x over λ, one
   panel per segment, with the published first slip, back-slip onset and slip-zone ends
   where they apply and an explicit "no slip" where there is none.
+* :func:`cycle_figure`: ``cycles.png`` (a history of several cycles), the dissipation per
+  cycle and the accumulated slip and wear indicator along the interface after each cycle.
 
 Symbols: ``a`` the layer's thickness, ``P₀`` the pressure on its top, ``λ = Q/(P₀a)`` the
 tangential load; ``p`` the contact pressure and ``q`` the shear traction the layer exerts on
@@ -33,7 +35,7 @@ from .layer import (
 )
 from .layer_tractions import Tractions
 
-__all__ = ["traction_figures", "slip_zone_figure"]
+__all__ = ["traction_figures", "slip_zone_figure", "cycle_figure"]
 _ZONE_KEY = {0: "zone_A", 1: "zone_B"}
 _SLIP_COLOUR = {NodeStatus.SLIP_PLUS: "tab:red", NodeStatus.SLIP_MINUS: "tab:blue"}
 
@@ -185,8 +187,9 @@ def slip_zone_figure(result: LayerResult, out_dir: str, xlim: float = 3.0) -> st
         ax.grid(alpha=0.3)
     _legend(fig, axes, handles)
     axes[0].set_ylabel("λ = Q / (P₀ a)")
+    first = " (its first cycle)" if len(result.path.history.segments) > 3 else ""
     fig.suptitle(f"Example 1: slip zones through the history 0 → {lam1:g} → {-lam1:g} → "
-                 f"{lam1:g} ({sc.problem.k} contact nodes)", fontsize=11)
+                 f"{lam1:g}{first} ({sc.problem.k} contact nodes)", fontsize=11)
     return _save(fig, out_dir, "slip_zones.png")
 
 
@@ -222,3 +225,54 @@ def _published_zone_bars(ax, j: int, lam1: float, window: tuple[float, float]) -
             out.append(Line2D([], [], color=colour, lw=3.5,
                               label=f"slip zone at A and B, {name}"))
     return out
+
+
+def cycle_figure(result: LayerResult, out_dir: str, xlim: float = 4.0) -> str:
+    """``cycles.png``: the dissipation of each cycle against its number, and the
+    accumulated slip ``Σ|Δs|`` and the wear indicator ``∫ p |ds|`` along the interface at
+    the end of each cycle (slip in units of ``P₀a/E``, dissipation of ``P₀²a²/E``)."""
+    sc, path = result.scene, result.path
+    E = sc.params["E"]
+    unit_s, unit_d = sc.P0 * sc.a / E, (sc.P0 * sc.a) ** 2 / E
+    cs = path.cycles()
+    en = path.energy
+    acc = en.accumulated_slip
+    wear = np.cumsum(en.wear_per_area(sc.measure), axis=0)
+    order = np.argsort(sc.x)
+    where = np.abs(sc.x[order]) <= xlim * 1.05
+    x = sc.x[order][where]
+    fig, axes = _figure(3, size=(12.5, 4.4), sharey=False)
+    fig.subplots_adjust(wspace=0.32)  # each panel has its own y label
+    n = np.arange(1, len(cs) + 1)
+    d = [c.total / unit_d for c in cs]
+    axes[0].plot(n, d, "o-", color="tab:red")
+    for i, v in zip(n, d, strict=True):
+        axes[0].annotate(f"{v:.3g}", (i, v), textcoords="offset points", xytext=(4, 5),
+                         fontsize=7.5)
+    axes[0].set_xticks(n)
+    axes[0].set_xlabel("cycle")
+    axes[0].set_ylabel("dissipation per cycle / (P₀² a² / E)")
+    axes[0].set_ylim(0, 1.15 * max(d) if max(d) > 0 else 1.0)  # room for the labels
+    axes[0].set_title("dissipation per cycle (cycle 1: from the unloaded state)",
+                      fontsize=10, y=1.0, pad=4)
+    for c in cs:
+        end = c.steps[-1]
+        lab = f"end of cycle {c.index + 1}"
+        axes[1].plot(x, acc[end][order][where] / unit_s, "-", lw=1.2, label=lab)
+        axes[2].plot(x, wear[end][order][where] / (sc.P0 * unit_s), "-", lw=1.2)
+    axes[1].set_ylabel("accumulated slip Σ|Δs| / (P₀ a / E)")
+    axes[1].set_title("accumulated slip along the interface", fontsize=10, y=1.0, pad=4)
+    axes[2].set_ylabel("wear indicator ∫ p |ds| / (P₀² a / E)")
+    axes[2].set_title("wear indicator along the interface", fontsize=10, y=1.0, pad=4)
+    for ax in axes[1:]:
+        ax.set_xlim(-xlim, xlim)
+        ax.set_xlabel("x / a")
+        ax.set_ylim(bottom=0)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    st = path.steady_state()
+    when = f" from cycle {st.from_cycle + 1}" if st.from_cycle is not None else ""
+    fig.suptitle(f"Example 1 under {len(cs)} cycles of λ = ±{result.lambda1:g}: "
+                 f"{st.response}{when}", fontsize=11)
+    _legend(fig, axes)
+    return _save(fig, out_dir, "cycles.png")

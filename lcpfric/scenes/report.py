@@ -57,6 +57,13 @@ def markdown_table(rows: list[dict]) -> str:
     return "\n".join(out) + "\n"
 
 
+def _segment_name(j: int) -> str:
+    """The name of segment ``j`` of ``0 → λ₁ → −λ₁ → λ₁`` and of the cycles after it."""
+    if j < len(SEGMENTS):
+        return SEGMENTS[j]
+    return f"{'unloading' if j % 2 else 'reloading'}, cycle {(j + 1) // 2}"
+
+
 def event_rows(result: LayerResult) -> list[dict]:
     """One row per status change: the λ at which it happens, the segment, the node."""
     rows, x = [], result.scene.x
@@ -64,7 +71,7 @@ def event_rows(result: LayerResult) -> list[dict]:
         if s.event.kind in (EventKind.PRELOAD, EventKind.START):
             continue
         for c in s.event.changes:
-            rows.append({"λ": float(s.load), "segment": SEGMENTS[s.segment],
+            rows.append({"λ": float(s.load), "segment": _segment_name(s.segment),
                          "event": c.how, "x/a": float(x[c.node])})
     return rows
 
@@ -139,12 +146,14 @@ def write_report(result: LayerResult, out_dir: str, *, threshold: float | None =
     ``fine``: the mesh-converged tractions of the same history drawn over the run's (None:
     none drawn); ``recovery``: how the run's tractions are recovered from its nodal forces
     (:func:`lcpfric.fem.tractions`)."""
-    from .layer_figures import slip_zone_figure, traction_figures
+    from .layer_figures import cycle_figure, slip_zone_figure, traction_figures
     from .layer_tractions import tractions
 
     os.makedirs(out_dir, exist_ok=True)
     traction_figures(result, out_dir, tractions(result, recovery), fine)
     slip_zone_figure(result, out_dir)
+    if len(result.path.history.segments) > 3:
+        cycle_figure(result, out_dir)
     sc, p = result.scene, result.scene.params
     lam1 = result.lambda1
     overlay = (f"the black line is the same history on the mesh of refine {fine.refine} "
@@ -184,6 +193,8 @@ def write_report(result: LayerResult, out_dir: str, *, threshold: float | None =
         lines += ["## Backends against Lemke", "", markdown_table(backends)]
     if timings:
         lines += ["## Timings (s)", "", markdown_table([timings])]
+    if len(result.path.history.segments) > 3:
+        lines += periodic_lines(result)
     lines += ["## Figures", "",
               f"Contact pressure p/P₀ along the interface at A, B and C (the paper's Fig. 8); "
               f"{overlay}: ![pressure](pressure.png)", "",
@@ -199,6 +210,34 @@ def write_report(result: LayerResult, out_dir: str, *, threshold: float | None =
     with open(fn, "w", encoding="utf-8") as f:
         f.write("\n".join(lines))
     return fn
+
+
+def cycle_rows(result: LayerResult) -> list[dict]:
+    """One row per cycle: its steps, dissipation (in P₀²a²/E), the largest net and total
+    slip of a node (in P₀a/E)."""
+    sc = result.scene
+    unit_s = sc.P0 * sc.a / sc.params["E"]
+    return [{"cycle": c.index + 1, "steps": len(c.steps),
+             "dissipation / (P₀²a²/E)": c.total / (sc.P0 * sc.a * unit_s),
+             "largest net slip / (P₀a/E)": float(np.abs(c.net_slip).max() / unit_s),
+             "largest slip path / (P₀a/E)": float(c.slipped.max() / unit_s)}
+            for c in result.path.cycles()]
+
+
+def periodic_lines(result: LayerResult) -> list[str]:
+    """The report's section on a history of several cycles."""
+    st = result.path.steady_state()
+    when = (f", from cycle {st.from_cycle + 1} on (its end state repeats that of cycle "
+            f"{st.from_cycle})" if st.from_cycle is not None else "")
+    return ["## Periodic response", "",
+            f"{st.cycles} cycles of λ = ±{result.lambda1:g} (cycle 1 starts from the unloaded "
+            f"body). Steady response: **{st.response}**{when}. Shakedown: no slip in the "
+            "repeating cycles; cyclic slip: nodes slip and return, the same dissipation "
+            "every cycle; ratcheting: a net slip per cycle. Dissipation ∫|S_T||ds| and "
+            "slip are exact per step (the step's forces and slip are linear in λ).", "",
+            markdown_table(cycle_rows(result)),
+            "Dissipation per cycle, accumulated slip and the wear indicator ∫ p |ds| along "
+            "the interface at the end of each cycle: ![cycles](cycles.png)", ""]
 
 
 def fine_tractions(result: LayerResult, recovery: str = "lumped",
@@ -232,7 +271,8 @@ def cli(args) -> int:
     t0 = time.perf_counter()
     scene = layer(refine=args.refine, lambda1=args.lambda1 or LAMBDA1)
     t1 = time.perf_counter()
-    result = run(scene, args.backend)
+    cycles = getattr(args, "cycles", "1")
+    result = run(scene, args.backend, cycles=cycles if cycles == "steady" else int(cycles))
     t2 = time.perf_counter()
     others = None
     if args.backend != "lemke":
@@ -252,6 +292,8 @@ def cli(args) -> int:
           + markdown_table(comparison_rows(result, threshold)))
     if others:
         print("Backends against Lemke\n" + markdown_table(others))
+    if len(result.path.history.segments) > 3:
+        print("\n".join(periodic_lines(result)[:-2]))
     print("Timings (s)\n" + markdown_table([timings]))
     if args.out:
         recovery = getattr(args, "recovery", "lumped")
