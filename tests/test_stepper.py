@@ -414,3 +414,35 @@ def test_tolerances_record_reaches_the_stepper_and_is_checked():
         Tolerances(zero=0.0)
     with pytest.raises(InputError, match="tolerances"):
         follow(prob, CYCLE, tolerances={"zero": 1e-9})
+
+
+def test_the_caller_chooses_the_branch():
+    """The grazing node above μ_c (the test above) has three branches: open, stick, slip.
+    ``on_branching`` receives them and the path follows the one it names; None keeps the
+    default (the backend's solution at a trial increment); a bad answer is named."""
+    B = springs.one_node(k_s=3.0).B
+    mu_c = B[0, 0] / abs(B[0, 1])
+    prob = springs.one_node(mu=1.5 * mu_c, k_s=3.0, pull=(-0.5, -1.0), gap=0.0, press=0.0)
+    seen = []
+
+    def pick(j):
+        def choose(options):
+            seen.append(options)
+            return j
+        return choose
+
+    default = follow(prob, CYCLE)
+    (step0, _), *_ = default.events([EventKind.BRANCHING])
+    for j in range(3):
+        path = follow(prob, CYCLE, on_branching=pick(j))
+        (step, _), *_ = path.events([EventKind.BRANCHING])
+        options = seen[-1]
+        assert len(options) == 3 and len({o for o in options}) == 3
+        assert path.steps[step.index].status == options[j]  # the branch asked for
+        assert path.complete
+    kept = follow(prob, CYCLE, on_branching=lambda options: None)
+    assert [s.status for s in kept.steps] == [s.status for s in default.steps]
+    with pytest.raises(lcpfric.InputError, match="on_branching"):
+        follow(prob, CYCLE, on_branching=lambda options: 7)
+    with pytest.raises(lcpfric.InputError, match="on_branching"):
+        follow(prob, CYCLE, on_branching="first")

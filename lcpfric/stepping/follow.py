@@ -87,7 +87,7 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
            blas_threads: int | None = 1, max_steps: int | None = None,
            predict: bool | None = None, time_limit: float | None = None,
            tolerances: Tolerances = DEFAULT, start=None, until: str | None = None,
-           max_cycles: int = 20, **native) -> Path:
+           max_cycles: int = 20, on_branching=None, **native) -> Path:
     """Follow ``history`` on ``problem`` and return the :class:`~lcpfric.Path`.
 
     Returns a :class:`~lcpfric.stepping.Path` (see :mod:`lcpfric.stepping.path`); for
@@ -143,6 +143,14 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
         the others, so that each finds its own basis.
     tolerances : Tolerances
         Every threshold of the stepper (:class:`~lcpfric.stepping.Tolerances`).
+    on_branching : callable, optional
+        At a branching (the rate problem has several solutions, recorded as an
+        :attr:`EventKind.BRANCHING` event either way), ``on_branching(options)`` receives
+        each branch's node statuses (a list of tuples of :class:`~lcpfric.NodeStatus`) and
+        returns the index of the branch to follow, or None for the default. Default (None):
+        the path goes on along the backend's solution at a trial increment (with Lemke,
+        the branch its pivoting reaches). A branch whose basis does not hold falls back to
+        the default.
     until : {None, "steady"}
         ``"steady"``: traverse the history's values (the pass ``values[0] → … →
         values[-1]``, repeated as with ``LoadHistory(values, cycles=…)``) until the response
@@ -183,6 +191,9 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
     if until not in (None, "steady"):
         raise InputError(f"until: expected None or 'steady', got {until!r}")
     _positive_int("max_cycles", max_cycles)
+    if on_branching is not None and not callable(on_branching):
+        raise InputError(f"on_branching: expected a callable or None, got "
+                         f"{type(on_branching).__name__}")
     if until == "steady":
         history = LoadHistory(history.values, history.times, cycles=int(max_cycles))
     strategy = as_option(Strategy, "strategy", strategy)
@@ -205,7 +216,7 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
         max_steps=int(max_steps) if max_steps is not None else max(
             10_000, 20 * problem.k * len(history.segments)),
         deadline=deadline(time_limit), level=data_level(problem, history),
-        tolerances=tolerances)
+        tolerances=tolerances, on_branching=on_branching)
     origin = _start(problem, history, start)
     run = Run(settings)
     failure = stopped = None

@@ -82,6 +82,7 @@ class Settings:
     deadline: float  # time.perf_counter() at which the path fails (math.inf: none)
     level: float  # data_level
     tolerances: Tolerances
+    on_branching: object = None  # a callable choosing the branch, or None: the backend's
 
     @property
     def g(self) -> np.ndarray:

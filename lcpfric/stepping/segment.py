@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InputError
 from ..layout import Layout, NodeStatus
 from ..problem import ContactState
 from ..solution import Solution
@@ -180,6 +181,30 @@ def _predicted(run: Run, o: Origin, guesses) -> Found | None:
     return None
 
 
+def _chosen(run: Run, o: Origin, choose) -> Found | None:
+    """The branch ``choose`` picks among the rate problem's solutions (it receives each
+    one's node statuses and returns an index, or None for the default, the backend's
+    solution at a trial increment)."""
+    lay = o.lcp.layout
+    options = [lay.statuses(r.basis) for r in o.rate]
+    i = choose(options)
+    if i is None:
+        return None
+    if not (isinstance(i, int | np.integer) and 0 <= i < len(options)):
+        raise InputError(f"on_branching: returned {i!r}, not an index into the "
+                         f"{len(options)} branches")
+    basis = o.rate[int(i)].basis
+    try:
+        F = run.factor_for(o.lcp, basis)
+        start = _start_on(run, o, basis, factor=F)
+    except SingularBasis:
+        return None
+    if start is None:
+        return None
+    run.keep(F)
+    return Found(basis, start, BasisSource.RATE_PROBLEM, factor=F)
+
+
 def _trial(run: Run, o: Origin, h_try: float) -> Found:
     """The backend's solve at a trial increment, halved until its basis holds at the start
     (docs/formulation.md §5). A jump found by the shrinking trial has ``start`` None. Raises
@@ -288,6 +313,9 @@ def sensitivity_segment(run: Run, state: ContactState, seg: int, a: float, b: fl
                 found = _predicted(run, o, guesses)
                 if found is not None:
                     run.keep(found.factor)
+            elif (breakdown is not None and breakdown.kind is EventKind.BRANCHING
+                  and s.on_branching is not None):
+                found = _chosen(run, o, s.on_branching)
             if found is None:
                 found = _trial(run, o, min(h_prev, h_rem))
                 breakdown = found.breakdown or breakdown
