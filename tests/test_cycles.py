@@ -1,5 +1,6 @@
 """The cycles of a periodic history and its steady response (lcpfric.stepping.cycles)."""
 
+import numpy as np
 import pytest
 
 import lcpfric
@@ -87,6 +88,11 @@ def test_example_1_cycles_with_slip_above_the_threshold(scene):
     assert st.response is Response.CYCLIC_SLIP and st.from_cycle == 1
     cs = path.cycles()
     assert cs[2].total == pytest.approx(cs[1].total, rel=1e-9) and cs[1].total > 0
+    regions = sc.built.regions
+    assert cs[1].by_region(regions) == {"interface": pytest.approx(cs[1].total, rel=1e-12)}
+    assert cs[1].by_region(regions, "wear")["interface"] == pytest.approx(
+        cs[1].wear.sum(), rel=1e-12)
+    assert np.allclose(sum(c.wear for c in cs), path.energy.wear.sum(axis=0), rtol=1e-12)
     steps = [path.steps[i] for i in cs[1].steps]
     plus = {round(float(sc.x[n]), 9) for s in steps for n, x in enumerate(s.status)
             if x is NodeStatus.SLIP_PLUS}

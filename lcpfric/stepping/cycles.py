@@ -55,6 +55,8 @@ class Cycle:
     net_slip, slipped
         per node, the slip at the cycle's end minus that at its start, and ``Σ |Δs|`` over
         the cycle (length)
+    wear
+        per node, ``∫ P |ds|`` over the cycle (force × length; ``Energy.wear_per_area``)
     statuses
         per step of the cycle, each node's status during it
     """
@@ -64,12 +66,22 @@ class Cycle:
     dissipation: np.ndarray
     net_slip: np.ndarray
     slipped: np.ndarray
+    wear: np.ndarray
     statuses: tuple
 
     @property
     def total(self) -> float:
         """The cycle's dissipation, all nodes."""
         return float(self.dissipation.sum())
+
+    def by_region(self, regions, of: str = "dissipation") -> dict[str, float]:
+        """The cycle's ``of`` (``"dissipation"`` or ``"wear"``) summed over each region's
+        nodes (``regions``: name → node indices, e.g. ``Built.regions``)."""
+        if of not in ("dissipation", "wear"):
+            raise InputError(f"of: must be 'dissipation' or 'wear', got {of!r}")
+        v = getattr(self, of)
+        return {name: float(v[np.asarray(nodes, dtype=int)].sum())
+                for name, nodes in regions.items()}
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,6 +138,7 @@ def cycles(path, period: float | None = None) -> list[Cycle]:
                          dissipation=en.dissipation[idx].sum(axis=0),
                          net_slip=slip[idx[-1]] - before,
                          slipped=np.abs(en.dslip[idx]).sum(axis=0),
+                         wear=en.wear[idx].sum(axis=0),
                          statuses=tuple(path.steps[i].status for i in idx)))
         before = slip[idx[-1]]
     return out
