@@ -135,3 +135,19 @@ def test_follow_until_steady_stops_at_the_first_repeating_cycle(scene):
     assert short.steady_state().response is Response.NOT_STEADY
     with pytest.raises(InputError, match="until"):
         lcpfric.follow(scene.problem, [0, lam], until="forever")
+
+
+@pytest.mark.parametrize("scale", [1e-8, 1.0, 1e8])
+def test_the_classification_and_the_loop_do_not_depend_on_units(scale):
+    """The one-node loop with every load term (a displacement) times ``scale``: forces and
+    slips scale with it, the loop's area with its square, and the response is cyclic slip
+    from the second cycle in any units (the comparison tolerances are relative)."""
+    mu, b_n, b_t, press = 0.4, 2.0, 0.5, 0.6 * scale
+    N, f_star = press / b_n, mu * press / b_n * b_t
+    U = 3.0 * f_star
+    prob = lcpfric.ContactProblem(B_nn=[[b_n]], B_nt=[[0.0]], B_tn=[[0.0]], B_tt=[[b_t]],
+                                  mu=mu, beta=[0.0], F_n=[-press], dF_t=[1.0])
+    path = lcpfric.follow(prob, LoadHistory([0.0, U, -U, U], cycles=3))
+    st = path.steady_state()
+    assert st.response is Response.CYCLIC_SLIP and st.from_cycle == 1
+    assert st.dissipation == pytest.approx(4 * mu * N * (U - f_star), rel=1e-12)
