@@ -271,6 +271,22 @@ class ContactProblem:
         problem, and every LCP of the problem shares it (so warm starts recognise it)."""
         return self._base_lcp.with_rhs(self.rhs(state, load))
 
+    def with_loads(self, *, F_n, F_t, HF, dF_n, dF_t, dHF) -> ContactProblem:
+        """The same bodies (flexibility, friction, gaps, rigid maps: validated once, and the
+        same ``M``, so warm starts and factorizations carry over) under other load terms
+        (each a vector of the size of the one it replaces)."""
+        new = {"F_n": F_n, "F_t": F_t, "HF": HF, "dF_n": dF_n, "dF_t": dF_t, "dHF": dHF}
+        out = object.__new__(type(self))
+        out.__dict__.update({k: v for k, v in self.__dict__.items() if k != "_g"})
+        for name, v in new.items():
+            v = np.asarray(v, dtype=float)
+            if v.shape != getattr(self, name).shape or not np.all(np.isfinite(v)):
+                raise InputError(f"{name}: expected {getattr(self, name).shape[0]} finite "
+                                 f"values, got shape {v.shape}")
+            v.setflags(write=False)
+            object.__setattr__(out, name, v)
+        return out
+
     @functools.cached_property
     def _base_lcp(self) -> LCP:
         return LCP(self.matrix(), self.rhs(), layout=self.layout, name=self.name)

@@ -59,7 +59,7 @@ basis changes wherever it will inside an increment (the paper's point).
 from .cycles import Cycle, Response, SteadyState
 from .energy import Energy
 from .follow import STRATEGIES, follow
-from .loads import LoadHistory
+from .loads import LoadHistory, Pattern, PatternHistory
 from .path import BasisSource, Change, Event, EventKind, Failure, Path, Step
 from .run import OnBreakdown, OnFailure, Strategy
 from .tolerances import Tolerances
@@ -67,5 +67,5 @@ from .tolerances import Tolerances
 __all__ = [
     "follow", "STRATEGIES", "Strategy", "OnFailure", "OnBreakdown", "Tolerances",
     "LoadHistory", "Path", "Step", "Event", "EventKind", "Change", "Failure", "BasisSource",
-    "Energy", "Cycle", "Response", "SteadyState",
+    "Energy", "Cycle", "Response", "SteadyState", "Pattern", "PatternHistory",
 ]

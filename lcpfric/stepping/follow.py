@@ -13,7 +13,7 @@ from ..backends import capabilities
 from ..errors import InputError, SolveFailed
 from ..problem import ContactProblem, ContactState
 from ..threads import blas_limit
-from .loads import LoadHistory
+from .loads import LoadHistory, PatternHistory
 from .path import Change, Event, EventKind, Path, Step
 from .run import (
     Failed,
@@ -180,9 +180,19 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
     if not isinstance(problem, ContactProblem):
         raise InputError(f"problem: follow needs a ContactProblem (its load pattern is what λ "
                          f"scales), got {type(problem).__name__}")
-    if not isinstance(history, LoadHistory):
+    patterns = history if isinstance(history, PatternHistory) else None
+    if patterns is not None:
+        if np.any(problem.load_direction()):
+            raise InputError("problem: it has a load pattern of its own; with a PatternHistory "
+                             "every pattern is in the history (Pattern.of(problem)), so build "
+                             "the problem with its preload only")
+        if until is not None:
+            raise InputError("until: not available with a PatternHistory (give cycles=)")
+        history = patterns.time_history
+        problem_of = patterns.segment_problem
+    elif not isinstance(history, LoadHistory):
         history = LoadHistory(history)
-    if not np.any(problem.load_direction()):
+    if patterns is None and not np.any(problem.load_direction()):
         raise InputError("problem: no load pattern (dF_n, dF_t and dHF are all zero), so the "
                          "load history has nothing to scale; give the problem a load pattern")
     if time_limit is not None and not (isinstance(time_limit, int | float)
@@ -209,14 +219,19 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
     if not isinstance(tolerances, Tolerances):
         raise InputError(f"tolerances: expected a Tolerances, got {type(tolerances).__name__}")
     name = backend if isinstance(backend, str) else getattr(backend, "__name__", "custom")
+    base = problem
+    if patterns is not None:  # the stepper runs on each piece's problem (λ ≡ pseudo-time)
+        problem = problem_of(base, 0)
     settings = Settings(
         problem=problem, history=history, backend=backend, tol=tol, native=native,
         predict=_predicts(backend) if predict is None else bool(predict),
         on_breakdown=on_breakdown, min_increment=min_increment,
         max_steps=int(max_steps) if max_steps is not None else max(
             10_000, 20 * problem.k * len(history.segments)),
-        deadline=deadline(time_limit), level=data_level(problem, history),
-        tolerances=tolerances, on_branching=on_branching)
+        deadline=deadline(time_limit),
+        level=data_level(problem, history) if patterns is None else max(
+            data_level(problem_of(base, j), history) for j in range(len(history.segments))),
+        tolerances=tolerances, on_branching=on_branching, pieces=patterns, base=base)
     origin = _start(problem, history, start)
     run = Run(settings)
     failure = stopped = None
@@ -228,8 +243,8 @@ def follow(problem, history, backend="lemke", strategy: str = "sensitivity", *,
             failure = exc.failure
     if until == "steady":
         history = _cycles_run(history, run.steps[-1].time)
-    path = Path(problem, history, name, strategy.value, _with_changes(run.steps), failure,
-                stopped)
+    path = Path(base, patterns or history, name, strategy.value, _with_changes(run.steps),
+                failure, stopped)
     if failure is not None and on_failure is OnFailure.RAISE:
         raise SolveFailed(f"step {failure.step}: the solve at λ = {failure.load:.12g} failed "
                           f"({failure.message})", failure.solution, path)
@@ -320,6 +335,14 @@ def _follow(run: Run, strategy: Strategy, first_increment, increments, origin=No
     row = STRATEGIES[strategy]
     for seg, (a, b) in enumerate(history.segments):
         arg = row.argument(a, b, first_increment, increments)
+        if s.pieces is not None:  # this piece's load, linear in pseudo-time
+            run.settings = dataclasses.replace(
+                s, problem=s.pieces.segment_problem(s.base, seg))
+            if not np.any(run.settings.g):  # a dwell: no load changes, nothing happens
+                state = dataclasses.replace(state, load=b)
+                run.record(seg, b, b - a, Event(EventKind.SEGMENT_END), run.basis,
+                           run.steps[-1].status, state)
+                continue
         state, stopped = row.segment(run, state, seg, a, b, arg)
         if stopped is not None:
             return stopped

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["LoadHistory"]
+__all__ = ["LoadHistory", "Pattern", "PatternHistory"]
 
 
 @dataclass(frozen=True)
@@ -106,3 +106,142 @@ class LoadHistory:
         """λ at pseudo-time ``time`` (linear between knots, constant outside)."""
         out = np.interp(time, self.knot_times, self.knots)
         return float(out) if np.ndim(out) == 0 else out
+
+
+@dataclass(frozen=True)
+class Pattern:
+    """One load pattern's terms per unit amplitude (eq. (56)'s ``ΔF``): the relative
+    displacements it produces at the pairs when every contact force is zero (``dF_n``,
+    ``dF_t``, length) and its ``HᵀΔF`` on the rigid-body unknowns (``dHF``); None: zero.
+    :meth:`of` takes them from a problem's own load pattern."""
+
+    dF_n: object = None
+    dF_t: object = None
+    dHF: object = None
+
+    @classmethod
+    def of(cls, problem) -> Pattern:
+        """The load pattern of ``problem`` (its ``dF_n``, ``dF_t``, ``dHF``)."""
+        return cls(problem.dF_n, problem.dF_t, problem.dHF)
+
+    def terms(self, k: int, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        out = []
+        for name, v, n in (("dF_n", self.dF_n, k), ("dF_t", self.dF_t, k), ("dHF", self.dHF, m)):
+            v = np.zeros(n) if v is None else np.asarray(v, dtype=float).ravel()
+            if v.shape != (n,) or not np.all(np.isfinite(v)):
+                raise InputError(f"Pattern.{name}: expected {n} finite values for this "
+                                 f"problem, got shape {v.shape}")
+            out.append(v)
+        return tuple(out)
+
+
+class PatternHistory:
+    """Several named load patterns, each with its own amplitude piecewise linear in
+    pseudo-time (non-proportional loading): the load is the problem's preload plus
+    ``Σ a_p(t) ΔF_p``.
+
+    Between consecutive knots of all the amplitudes together every amplitude is linear in
+    ``t``, so each such piece is a segment on which ``r`` is linear in ``t`` with the exact
+    direction ``g = Σ (da_p/dt) g_p``; :func:`~lcpfric.stepping.follow` steps through the
+    pieces in pseudo-time (a step's ``load`` and ``time`` are both ``t``), so sensitivity
+    stepping stays exact. :class:`LoadHistory` is the one-pattern case.
+
+    Parameters
+    ----------
+    patterns : mapping
+        name → ``(Pattern, times, values)``: the pattern's terms and its amplitude at the
+        knots ``times`` (increasing; every pattern over the same span of pseudo-time).
+    cycles : int
+        The knots after the first are traversed ``cycles`` times (period: the span).
+
+    Attributes
+    ----------
+    knot_times, knots : ndarray
+        Every knot of every amplitude (union, over all cycles); ``knots`` equals
+        ``knot_times`` (the stepping parameter is pseudo-time).
+    times : tuple
+        The knot times of one pass (what the period of :meth:`Path.cycles` is taken from).
+    """
+
+    def __init__(self, patterns, cycles: int = 1):
+        if not patterns:
+            raise InputError("patterns: give at least one named pattern")
+        if not (isinstance(cycles, int | np.integer) and cycles >= 1):
+            raise InputError(f"cycles: must be an integer ≥ 1, got {cycles!r}")
+        amps = {}
+        for name, spec in patterns.items():
+            try:
+                pattern, times, values = spec
+            except (TypeError, ValueError):
+                raise InputError(f"patterns[{name!r}]: expected (Pattern, times, values)") \
+                    from None
+            if not isinstance(pattern, Pattern):
+                raise InputError(f"patterns[{name!r}]: its first item must be a Pattern, got "
+                                 f"{type(pattern).__name__}")
+            one = LoadHistory(values, times)  # checks the knots (finite, times increasing)
+            amps[name] = (pattern, np.array(one.times), np.array(one.values))
+        spans = {(float(t[0]), float(t[-1])) for _, t, _ in amps.values()}
+        if len(spans) != 1:
+            raise InputError(f"patterns: every amplitude must span the same pseudo-time, got "
+                             f"{sorted(spans)}")
+        (t0, t1), = spans
+        if cycles > 1:
+            open_ = [n for n, (_, _, v) in amps.items() if v[0] != v[-1]]
+            if open_:
+                raise InputError(f"patterns {open_}: a repeated history needs each amplitude "
+                                 "to end where it starts (follow a first loading on its own "
+                                 "and continue with start=)")
+        one_pass = np.unique(np.concatenate([t for _, t, _ in amps.values()]))
+        period = t1 - t0
+        kt = np.concatenate([one_pass] + [one_pass[1:] + c * period
+                                          for c in range(1, int(cycles))])
+        self.patterns, self.cycles, self.period = amps, int(cycles), period
+        if all(np.all(v == v[0]) for _, _, v in amps.values()):
+            raise InputError("patterns: no amplitude ever changes; nothing to follow")
+        kt.setflags(write=False)
+        self.times = tuple(float(x) for x in one_pass)
+        self.knot_times = kt
+        self.knots = kt
+        self.time_history = LoadHistory(kt, kt)  # the stepping parameter: λ ≡ t
+
+    @property
+    def start(self) -> float:
+        return float(self.knot_times[0])
+
+    @property
+    def segments(self) -> list[tuple[float, float]]:
+        return self.time_history.segments
+
+    def time_of(self, segment: int, load: float) -> float:
+        return float(load)
+
+    def amplitude(self, name: str, t):
+        """The amplitude of pattern ``name`` at pseudo-time ``t`` (periodic over the cycles)."""
+        _, times, values = self.patterns[name]
+        t = np.asarray(t, dtype=float)
+        t0 = times[0]
+        c = np.clip(np.ceil((t - t0) / self.period - 1e-12) - 1, 0, self.cycles - 1)
+        out = np.interp(t - c * self.period, times, values)
+        return float(out) if out.ndim == 0 else out
+
+    def load_at(self, t) -> dict:
+        """Every pattern's amplitude at pseudo-time ``t``."""
+        return {name: self.amplitude(name, t) for name in self.patterns}
+
+    def segment_problem(self, problem, segment: int):
+        """``problem`` under the load of piece ``segment`` written as ``F₀' + t g'``: the
+        preload plus each pattern's amplitude, exact on the piece (and what ``follow``
+        steps on)."""
+        ta, tb = self.segments[segment]
+        k, m = problem.k, problem.m
+        F = [np.array(problem.F_n, float), np.array(problem.F_t, float),
+             np.array(problem.HF, float)]
+        dF = [np.zeros(k), np.zeros(k), np.zeros(m)]
+        for name, (pattern, _, _) in self.patterns.items():
+            a, b = self.amplitude(name, ta), self.amplitude(name, tb)
+            rate = (b - a) / (tb - ta)
+            for i, v in enumerate(pattern.terms(k, m)):
+                F[i] = F[i] + (a - rate * ta) * v
+                dF[i] = dF[i] + rate * v
+        return problem.with_loads(F_n=F[0], F_t=F[1], HF=F[2], dF_n=dF[0], dF_t=dF[1],
+                                  dHF=dF[2])

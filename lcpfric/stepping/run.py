@@ -83,6 +83,8 @@ class Settings:
     level: float  # data_level
     tolerances: Tolerances
     on_branching: object = None  # a callable choosing the branch, or None: the backend's
+    pieces: object = None  # a PatternHistory: each segment's problem comes from it and base
+    base: object = None  # the problem as given (with a PatternHistory: its preload only)
 
     @property
     def g(self) -> np.ndarray:
