@@ -100,3 +100,24 @@ def test_bad_pattern_histories_are_named():
     with pytest.raises(InputError, match="Pattern.dF_n"):
         lcpfric.follow(_preload_only(p), PatternHistory({"a": (Pattern(dF_n=[1.0]), [0, 1],
                                                                [0, 1])}))
+
+
+def test_an_fe_model_gives_its_patterns_to_a_pattern_history():
+    """Example 1's load Q as a named pattern of its FE model: the pattern history with Q's
+    amplitude 0 → λ₁ → −λ₁ → λ₁ meets the scene's events (1e-9 of λ₁: the same solves
+    on the same M, reached through another parametrization)."""
+    from lcpfric.scenes.layer import LAMBDA1, layer, run
+
+    sc = layer()
+    built = sc.built
+    assert list(built.patterns) == ["Q"]
+    hist = PatternHistory({"Q": (built.patterns["Q"], [0, 1, 2, 3],
+                                 [0, LAMBDA1, -LAMBDA1, LAMBDA1])})
+    path = lcpfric.follow(built.preload_problem, hist, first_increment=0.01)
+    ref = run(sc).path
+    got = [(c.node, c.after, hist.amplitude("Q", s.time)) for s in path.steps
+           for c in s.event.changes]
+    want = [(c.node, c.after, s.load) for s in ref.steps for c in s.event.changes]
+    assert [g[:2] for g in got] == [w[:2] for w in want]
+    assert np.allclose([g[2] for g in got], [w[2] for w in want], rtol=0, atol=1e-9 * LAMBDA1)
+    assert np.all(built.preload_problem.load_direction() == 0)

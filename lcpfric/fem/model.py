@@ -92,6 +92,26 @@ class Built:
     loading: Loading
 
     @property
+    def patterns(self) -> dict:
+        """Each scaled pattern's load terms per unit amplitude (its scale applied), by name
+        (:attr:`Loading.terms`), as a :class:`~lcpfric.stepping.Pattern` for a
+        :class:`~lcpfric.stepping.PatternHistory` that gives each its own amplitude. The
+        fields of a state of such a history are not recovered by :meth:`recover`, which
+        scales the patterns together."""
+        from ..stepping import Pattern
+
+        return {name: Pattern(t.scale * t.F_n, t.scale * t.F_t, t.scale * t.HF)
+                for name, t in self.loading.terms.items()}
+
+    @property
+    def preload_problem(self) -> ContactProblem:
+        """:attr:`problem` without its load pattern: the preload only, for a
+        :class:`~lcpfric.stepping.PatternHistory` of :attr:`patterns`."""
+        p = self.problem
+        return p.with_loads(F_n=p.F_n, F_t=p.F_t, HF=p.HF, dF_n=np.zeros(p.k),
+                            dF_t=np.zeros(p.k), dHF=np.zeros(p.m))
+
+    @property
     def regions(self) -> dict[str, np.ndarray]:
         """Each contact region's name → its nodes' indices in the problem's node order (the
         regions in order, each region's contactor nodes in order)."""
