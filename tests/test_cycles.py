@@ -151,3 +151,28 @@ def test_the_classification_and_the_loop_do_not_depend_on_units(scale):
     st = path.steady_state()
     assert st.response is Response.CYCLIC_SLIP and st.from_cycle == 1
     assert st.dissipation == pytest.approx(4 * mu * N * (U - f_star), rel=1e-12)
+
+
+def test_a_drift_per_cycle_is_ratcheting():
+    """The classifier on a constructed record: the one-node loop's path with a slip drift
+    added to every step of cycle c (c times d): forces and gaps still repeat, the net slip
+    per cycle is d, so the response is ratcheting (no simple spring model here ratchets: a
+    node's slip is a function of its forces and load, so only rigid-body drift can)."""
+    import dataclasses
+
+    mu, b_n, b_t, press = 0.4, 2.0, 0.5, 0.6
+    f_star = mu * press / b_n * b_t
+    U = 3.0 * f_star
+    prob = lcpfric.ContactProblem(B_nn=[[b_n]], B_nt=[[0.0]], B_tn=[[0.0]], B_tt=[[b_t]],
+                                  mu=mu, beta=[0.0], F_n=[-press], dF_t=[1.0])
+    path = lcpfric.follow(prob, LoadHistory([0.0, U, -U, U], cycles=3))
+    cs = path.cycles()
+    d = 0.1 * U
+    steps = list(path.steps)
+    for c in cs:
+        for i in c.steps:
+            steps[i] = dataclasses.replace(steps[i], slip=steps[i].slip + c.index * d)
+    drifted = dataclasses.replace(path, steps=tuple(steps))
+    st = drifted.steady_state()
+    assert st.response is Response.RATCHETING and st.from_cycle == 1
+    assert st.net_slip[0] == pytest.approx(d, rel=1e-9)

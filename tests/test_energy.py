@@ -119,16 +119,20 @@ def test_example_1_dissipation_and_wear_per_area():
 
 @pytest.mark.slow
 def test_example_1_dissipation_converges_with_the_mesh():
-    """Dissipation on loading, in units of P₀²a²/E, measured at refine 1, 2, 4, 8 (39 … 305
-    nodes): 0.0147, 0.0159, 0.0180, 0.0188; the last halving of the spacing changes it by
-    4 %, so 5 % bounds it, and it grows toward its limit as the slip zone's ends resolve."""
+    """Dissipation on loading and over the whole first cycle (0 → A → B → C; the later
+    cycles shake down and dissipate nothing), in units of P₀²a²/E, measured at refine 1, 2,
+    4, 8 (39 … 305 nodes): loading 0.0147, 0.0159, 0.0180, 0.0188; cycle 0.0290, 0.0314,
+    0.0355, 0.0369. The last halving of the spacing changes each by 4 %, so 5 % bounds
+    it, and both grow toward their limits as the slip zones' ends resolve."""
     from lcpfric.scenes.layer import layer, run
 
-    out = []
+    loading, cycle = [], []
     for refine in (4, 8):
         sc = layer(refine=refine)
         res = run(sc)
         seg = np.array([s.segment for s in res.path.steps])
-        E = sc.params["E"]
-        out.append(res.path.energy.total[seg == 0].sum() * E / (sc.P0 * sc.a) ** 2)
-    assert out[1] == pytest.approx(out[0], rel=0.05) and out[1] > out[0]
+        unit = (sc.P0 * sc.a) ** 2 / sc.params["E"]
+        loading.append(res.path.energy.total[seg == 0].sum() / unit)
+        cycle.append(res.path.cycles()[0].total / unit)
+    for a, b in (loading, cycle):
+        assert b == pytest.approx(a, rel=0.05) and b > a

@@ -121,3 +121,21 @@ def test_an_fe_model_gives_its_patterns_to_a_pattern_history():
     assert [g[:2] for g in got] == [w[:2] for w in want]
     assert np.allclose([g[2] for g in got], [w[2] for w in want], rtol=0, atol=1e-9 * LAMBDA1)
     assert np.all(built.preload_problem.load_direction() == 0)
+
+
+def test_a_normal_load_held_while_a_tangential_one_cycles():
+    """Pattern N held at 0.5 (its amplitude jumps nowhere: 0.5 from start to end) while Q
+    cycles: the same path as one pattern Q on the problem whose preload includes 0.5 N."""
+    p = springs.two_nodes()
+    B, k = p.B, p.k
+    N = Pattern(*np.split(B @ np.r_[-np.ones(k), np.zeros(k)], 2))
+    held = PatternHistory({"N": (N, [0, 3], [0.5, 0.5]),
+                           "Q": (Pattern.of(p), [0, 1, 2, 3], [0, 1, -1, 1])})
+    path = lcpfric.follow(_preload_only(p), held)
+    pressed = p.with_loads(F_n=p.F_n + 0.5 * np.asarray(N.dF_n), F_t=p.F_t + 0.5 *
+                           np.asarray(N.dF_t), HF=p.HF, dF_n=p.dF_n, dF_t=p.dF_t, dHF=p.dHF)
+    ref = lcpfric.follow(pressed, [0, 1, -1, 1])
+    assert [c[:2] for c in _changes(path)] == [c[:2] for c in _changes(ref)]
+    assert [held.amplitude("Q", s.time) for s in path.steps] == pytest.approx(
+        [s.load for s in ref.steps], abs=1e-12)
+    assert len(_changes(ref)) >= 4

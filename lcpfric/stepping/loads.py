@@ -178,8 +178,15 @@ class PatternHistory:
             if not isinstance(pattern, Pattern):
                 raise InputError(f"patterns[{name!r}]: its first item must be a Pattern, got "
                                  f"{type(pattern).__name__}")
-            one = LoadHistory(values, times)  # checks the knots (finite, times increasing)
-            amps[name] = (pattern, np.array(one.times), np.array(one.values))
+            t, v = (np.asarray(x, dtype=float).ravel() for x in (times, values))
+            if t.size < 2 or t.shape != v.shape:
+                raise InputError(f"patterns[{name!r}]: need at least two knots and one value "
+                                 f"per time, got {t.size} times and {v.size} values")
+            if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
+                raise InputError(f"patterns[{name!r}]: non-finite time or amplitude")
+            if np.any(np.diff(t) <= 0):
+                raise InputError(f"patterns[{name!r}]: times must increase strictly")
+            amps[name] = (pattern, t, v)
         spans = {(float(t[0]), float(t[-1])) for _, t, _ in amps.values()}
         if len(spans) != 1:
             raise InputError(f"patterns: every amplitude must span the same pseudo-time, got "
