@@ -287,6 +287,12 @@ class ContactProblem:
             object.__setattr__(out, name, v)
         return out
 
+    def preload_only(self) -> ContactProblem:
+        """This problem without its load pattern (:meth:`with_loads`): the preload alone,
+        for a :class:`~lcpfric.stepping.PatternHistory` that brings the patterns."""
+        return self.with_loads(F_n=self.F_n, F_t=self.F_t, HF=self.HF, dF_n=np.zeros(self.k),
+                               dF_t=np.zeros(self.k), dHF=np.zeros(self.m))
+
     @functools.cached_property
     def _base_lcp(self) -> LCP:
         return LCP(self.matrix(), self.rhs(), layout=self.layout, name=self.name)

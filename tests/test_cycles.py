@@ -11,6 +11,13 @@ from lcpfric.stepping import LoadHistory, Response
 SLIP = (NodeStatus.SLIP_PLUS, NodeStatus.SLIP_MINUS)
 
 
+def _one_node(mu, b_n, b_t, press):
+    """One node, no normal–tangential coupling, pressed by ``F_n = −press`` and pulled by
+    ``dF_t = 1`` per unit λ (tests/test_energy.py derives its loop)."""
+    return lcpfric.ContactProblem(B_nn=[[b_n]], B_nt=[[0.0]], B_tn=[[0.0]], B_tt=[[b_t]],
+                                  mu=mu, beta=[0.0], F_n=[-press], dF_t=[1.0])
+
+
 def test_one_node_settles_into_its_closed_form_loop():
     """One uncoupled node (tests/test_energy.py derives it): pressed to P = N, its free slip
     cycled 0 → U → −U → U three times. The first cycle dissipates μN(U − f*) on loading and
@@ -19,8 +26,7 @@ def test_one_node_settles_into_its_closed_form_loop():
     mu, b_n, b_t, press = 0.4, 2.0, 0.5, 0.6
     N, f_star = press / b_n, mu * press / b_n * b_t
     U = 3.0 * f_star
-    prob = lcpfric.ContactProblem(B_nn=[[b_n]], B_nt=[[0.0]], B_tn=[[0.0]], B_tt=[[b_t]],
-                                  mu=mu, beta=[0.0], F_n=[-press], dF_t=[1.0])
+    prob = _one_node(mu, b_n, b_t, press)
     path = lcpfric.follow(prob, LoadHistory([0.0, U, -U, U], cycles=3))
     cs = path.cycles()
     assert [c.index for c in cs] == [0, 1, 2]
@@ -40,8 +46,7 @@ def test_one_node_settles_into_its_closed_form_loop():
 def test_below_the_slip_load_it_shakes_down_at_once():
     mu, b_n, b_t, press = 0.4, 2.0, 0.5, 0.6
     f_star = mu * press / b_n * b_t
-    prob = lcpfric.ContactProblem(B_nn=[[b_n]], B_nt=[[0.0]], B_tn=[[0.0]], B_tt=[[b_t]],
-                                  mu=mu, beta=[0.0], F_n=[-press], dF_t=[1.0])
+    prob = _one_node(mu, b_n, b_t, press)
     path = lcpfric.follow(prob, LoadHistory([0.0, 0.5 * f_star, -0.5 * f_star, 0.5 * f_star],
                                             cycles=2))
     st = path.steady_state()
@@ -145,8 +150,7 @@ def test_the_classification_and_the_loop_do_not_depend_on_units(scale):
     mu, b_n, b_t, press = 0.4, 2.0, 0.5, 0.6 * scale
     N, f_star = press / b_n, mu * press / b_n * b_t
     U = 3.0 * f_star
-    prob = lcpfric.ContactProblem(B_nn=[[b_n]], B_nt=[[0.0]], B_tn=[[0.0]], B_tt=[[b_t]],
-                                  mu=mu, beta=[0.0], F_n=[-press], dF_t=[1.0])
+    prob = _one_node(mu, b_n, b_t, press)
     path = lcpfric.follow(prob, LoadHistory([0.0, U, -U, U], cycles=3))
     st = path.steady_state()
     assert st.response is Response.CYCLIC_SLIP and st.from_cycle == 1
@@ -163,8 +167,7 @@ def test_a_drift_per_cycle_is_ratcheting():
     mu, b_n, b_t, press = 0.4, 2.0, 0.5, 0.6
     f_star = mu * press / b_n * b_t
     U = 3.0 * f_star
-    prob = lcpfric.ContactProblem(B_nn=[[b_n]], B_nt=[[0.0]], B_tn=[[0.0]], B_tt=[[b_t]],
-                                  mu=mu, beta=[0.0], F_n=[-press], dF_t=[1.0])
+    prob = _one_node(mu, b_n, b_t, press)
     path = lcpfric.follow(prob, LoadHistory([0.0, U, -U, U], cycles=3))
     cs = path.cycles()
     d = 0.1 * U

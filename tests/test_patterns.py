@@ -12,8 +12,7 @@ from lcpfric.stepping import Pattern, PatternHistory
 
 def _preload_only(p):
     """``p`` with its load pattern removed (the patterns go into the history)."""
-    return p.with_loads(F_n=p.F_n, F_t=p.F_t, HF=p.HF, dF_n=np.zeros(p.k),
-                        dF_t=np.zeros(p.k), dHF=np.zeros(p.m))
+    return p.preload_only()
 
 
 def _changes(path):

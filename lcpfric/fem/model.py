@@ -107,9 +107,7 @@ class Built:
     def preload_problem(self) -> ContactProblem:
         """:attr:`problem` without its load pattern: the preload only, for a
         :class:`~lcpfric.stepping.PatternHistory` of :attr:`patterns`."""
-        p = self.problem
-        return p.with_loads(F_n=p.F_n, F_t=p.F_t, HF=p.HF, dF_n=np.zeros(p.k),
-                            dF_t=np.zeros(p.k), dHF=np.zeros(p.m))
+        return self.problem.preload_only()
 
     @property
     def regions(self) -> dict[str, np.ndarray]:

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from .path import EventKind
 
 __all__ = ["Energy", "energy"]
 
@@ -85,8 +86,6 @@ class Energy:
 
 def energy(steps) -> Energy:
     """The :class:`Energy` of a path's ``steps`` (module docstring for the rules)."""
-    from .path import EventKind
-
     P = np.array([s.P for s in steps], dtype=float)
     S = np.abs(np.array([s.S_T for s in steps], dtype=float))
     slip = np.array([s.slip for s in steps], dtype=float)
