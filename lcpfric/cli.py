@@ -61,7 +61,8 @@ def _check_run_args(args) -> None:
         raise InputError(f"--refine: must be an integer ≥ 1, got {args.refine}")
     if args.lambda1 is not None and not (math.isfinite(args.lambda1) and args.lambda1 > 0):
         raise InputError(f"--lambda1: must be a finite number > 0, got {args.lambda1}")
-    if args.cycles != "steady" and not (args.cycles.isdigit() and int(args.cycles) >= 1):
+    if args.cycles not in (None, "steady") and not (args.cycles.isdigit()
+                                                    and int(args.cycles) >= 1):
         raise InputError(f"--cycles: must be an integer ≥ 1 or 'steady', got {args.cycles!r}")
     if args.converged is not None and args.converged < 0:
         raise InputError(f"--converged: must be an integer ≥ 0, got {args.converged}")
@@ -145,12 +146,13 @@ def _parser() -> argparse.ArgumentParser:
                    help="split every mesh interval in this many (default: %(default)s, the "
                         "paper's mesh)")
     r.add_argument("--lambda1", type=float, default=None,
-                   help="the load amplitude λ₁ of the history 0 → λ₁ → −λ₁ → λ₁ (default: "
-                        "the paper's, 2.353)")
-    r.add_argument("--cycles", default="1", metavar="N|steady",
-                   help="traverse the history N times (then → −λ₁ → λ₁ each time), or until "
-                        "the response is steady (at most 20); N ≥ 2 adds the periodic "
-                        "response to the report (default: %(default)s, the paper's history)")
+                   help="layer: the load amplitude λ₁ of the history 0 → λ₁ → −λ₁ → λ₁ "
+                        "(default: the paper's, 2.353)")
+    r.add_argument("--cycles", default=None, metavar="N|steady",
+                   help="layer: traverse the history N times (then → −λ₁ → λ₁ each time), or "
+                        "until the response is steady (at most 20), default 1, the paper's "
+                        "history; valve: N lift cycles closed → full lift → closed, default "
+                        "2; N ≥ 2 adds the periodic response to the report")
     r.add_argument("--out", default=None,
                    help="a directory for report.md and its figures (default: none written)")
     r.add_argument("--recovery", choices=("lumped", "consistent"), default="lumped",
@@ -158,12 +160,12 @@ def _parser() -> argparse.ArgumentParser:
                         "forces: force / tributary length, or the L2 projection (default: "
                         "%(default)s)")
     r.add_argument("--converged", type=int, default=None, metavar="REFINE",
-                   help="the refine of the mesh-converged tractions drawn over the report's; "
-                        "0: none (default: the committed ones of refine 8 where they are of "
-                        "the same scene and history, else refine 8 is run)")
+                   help="layer: the refine of the mesh-converged tractions drawn over the "
+                        "report's; 0: none (default: the committed ones of refine 8 where "
+                        "they are of the same scene and history, else refine 8 is run)")
     r.add_argument("--find-reload-threshold", action="store_true",
-                   help="also find, by bisection over λ₁, the amplitude above which reloading "
-                        "slips again (default: off)")
+                   help="layer: also find, by bisection over λ₁, the amplitude above which "
+                        "reloading slips again (default: off)")
     t = sub.add_parser("study", help="run a study of studies/ (resumable; `--list` shows them)",
                        description="Run a study: its cases not yet in the journal, then its "
                        "table and report. An interrupted study resumes where it stopped.")

@@ -41,7 +41,7 @@ from .condense import Condensed, condense  # noqa: E402
 from .contact import ContactPair, PairGeometry, pair_nodes  # noqa: E402
 from .elasticity import LAWS, Axisymmetric, Law, PlaneStrain  # noqa: E402
 from .fields import RECOVERIES, BodyField, Fields, RegionTraction, export_vtu, recover, tractions  # noqa: E402  # noqa: E402
-from .meshes import block, graded, refined_line  # noqa: E402
+from .meshes import block, columns, graded, refined_line, split  # noqa: E402
 from .model import Built, ContactModel, Loading, LoadPattern, PatternTerms  # noqa: E402
 
 __all__ = [
@@ -66,7 +66,9 @@ __all__ = [
     "Axisymmetric",
     "LAWS",
     "block",
+    "columns",
     "graded",
+    "split",
     "tractions",
     "RECOVERIES",
     "refined_line",

@@ -1,9 +1,14 @@
 """Quadrilateral meshes graded toward a contact, with named boundaries.
 
-All meshes are ``skfem.MeshQuad`` tensor grids (``MeshQuad.init_tensor``) tagged
-``left, right, bottom, top`` (``Mesh.with_boundaries``); a block may have its bottom face
-bent to a profile (a cylinder pressed on a plane, the contact face of a valve seat) by
+All meshes are ``skfem.MeshQuad`` tensor grids (``MeshQuad.init_tensor``). :func:`block`
+tags ``left, right, bottom, top`` (``Mesh.with_boundaries``); a block may have its bottom
+face bent to a profile (a cylinder pressed on a plane, the contact face of a valve seat) by
 ``Mesh.morphed``, in which case the tags follow the facets, not the coordinates.
+
+:func:`columns` is the grid of several bodies that touch along straight lines, vertical or
+slanted (a cone in axisymmetry): every body is cut from the same lines and rows, so where
+two bodies share a line their nodes are the same points and node-to-node pairing matches
+them exactly.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ from skfem import MeshQuad
 
 from ..errors import InputError
 
-__all__ = ["graded", "refined_line", "block"]
+__all__ = ["graded", "refined_line", "split", "block", "columns"]
 
 
 def graded(length: float, h0: float, growth: float = 1.2) -> np.ndarray:
@@ -49,6 +54,18 @@ def refined_line(lo: float, hi: float, zone: float, h: float, growth: float = 1.
     return np.concatenate([left, mid, right])
 
 
+def split(s, n: int) -> np.ndarray:
+    """Every interval of the coordinates ``s`` split into ``n`` equal parts (a refinement
+    nested in ``s``).
+
+    >>> split([0.0, 1.0, 3.0], 2).tolist()
+    [0.0, 0.5, 1.0, 2.0, 3.0]
+    """
+    s = np.asarray(s, float)
+    t = np.linspace(0.0, 1.0, int(n) + 1)[:-1]
+    return np.concatenate([s[:-1, None] + t * np.diff(s)[:, None], s[-1:, None]], axis=None)
+
+
 def block(x: np.ndarray, y: np.ndarray,
           bottom_profile: Callable[[np.ndarray], np.ndarray] | None = None) -> MeshQuad:
     """A tensor-product block on the coordinates ``x`` × ``y`` with boundaries ``left,
@@ -78,3 +95,58 @@ def block(x: np.ndarray, y: np.ndarray,
     if np.any(np.diff(np.sort(m.p[1][np.abs(m.p[0] - x0) < tol])) <= 0):
         raise InputError("bottom_profile: too large for the block height (elements fold)")
     return m
+
+
+def columns(lines, fractions, rows, material) -> MeshQuad:
+    """A quadrilateral mesh cut from a grid of column lines and rows.
+
+    Parameters
+    ----------
+    lines : sequence of float or callable
+        The column lines from left to right, each a constant ``x`` or a function ``x(y)``
+        (vectorised; a straight slanted line is ``lambda y: x0 + y * slope``); at every
+        height the lines must increase.
+    fractions : sequence
+        Per column (between lines ``j`` and ``j + 1``): the nodes' fractions of the column's
+        width, increasing from 0 to 1, or an int ``n`` (``n`` equal parts).
+    rows : array_like
+        The rows' node heights ``y``, increasing.
+    material : sequence of ``(j, y0, y1)``
+        Where the body is: column ``j`` between heights ``y0`` and ``y1`` (each a row height).
+
+    A node lies at ``x = l_j(y) + f (l_{j+1}(y) − l_j(y))`` for a fraction ``f`` of column
+    ``j`` and a row height ``y``, so two meshes cut from the same lines, fractions and rows
+    share the node positions on every line and row both use. The mesh has no named
+    boundaries (``Mesh.with_boundaries`` tags them).
+    """
+    y = np.asarray(rows, float)
+    if y.ndim != 1 or y.size < 2 or np.any(np.diff(y) <= 0):
+        raise InputError("columns: rows must be at least two increasing heights")
+    if len(fractions) != len(lines) - 1:
+        raise InputError(f"columns: {len(lines)} lines make {len(lines) - 1} columns, got "
+                         f"{len(fractions)} fraction lists")
+    fr = []
+    for j, f in enumerate(fractions):
+        f = np.linspace(0.0, 1.0, int(f) + 1) if np.isscalar(f) else np.asarray(f, float)
+        if f.size < 2 or f[0] != 0.0 or f[-1] != 1.0 or np.any(np.diff(f) <= 0):
+            raise InputError(f"columns: fractions of column {j} must rise from 0 to 1")
+        fr.append(f)
+    xi = np.concatenate([[0.0]] + [j + f[1:] for j, f in enumerate(fr)])
+    m = MeshQuad.init_tensor(xi, y)
+    xs = [np.full_like(y, float(ln)) if np.isscalar(ln) else np.asarray(ln(y), float)
+          for ln in lines]
+    if np.any(np.diff(np.vstack(xs), axis=0) <= 0):
+        raise InputError("columns: the lines must increase from left to right at every row")
+    mid = m.p[:, m.t].mean(axis=1)  # element centres in (ξ, y)
+    keep = np.zeros(m.t.shape[1], bool)
+    for j, y0, y1 in material:
+        keep |= (np.floor(mid[0]) == j) & (mid[1] > y0) & (mid[1] < y1)
+    if not keep.any():
+        raise InputError("columns: no element lies in the material given")
+    m = m.restrict(np.flatnonzero(keep))
+    j = np.minimum(np.floor(m.p[0]).astype(int), len(fr) - 1)
+    f = m.p[0] - j
+    yy = m.p[1]
+    left = np.choose(j, [np.interp(yy, y, x) for x in xs[:-1]])
+    right = np.choose(j, [np.interp(yy, y, x) for x in xs[1:]])
+    return MeshQuad(np.vstack([left + f * (right - left), yy]), m.t)

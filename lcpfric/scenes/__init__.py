@@ -6,6 +6,9 @@ line (``lcpfric run NAME``), imported only when asked for.
 ==========  ==========================================================================
 ``layer``   Example 1: a layer on a half-plane under a periodic tangential force
             (:func:`lcpfric.scenes.layer.layer`, report :mod:`lcpfric.scenes.report`)
+``valve``   Example 2: valve, cotter and retainer, axisymmetric, under two periodic
+            spring forces (:func:`lcpfric.scenes.valve.valve_cotter`, report
+            :mod:`lcpfric.scenes.valve_report`)
 ==========  ==========================================================================
 """
 
@@ -21,6 +24,8 @@ __all__ = ["SCENES", "run_cli"]
 SCENES: dict[str, tuple[str, str, str]] = {
     "layer": ("lcpfric.scenes.report", "cli",
               "Example 1: a layer pressed on a half-plane under a periodic tangential force"),
+    "valve": ("lcpfric.scenes.valve_report", "cli",
+              "Example 2: valve, cotter and retainer under two periodic spring forces"),
 }
 
 

@@ -133,19 +133,13 @@ def _outer_growth(length: float, h: float, n: int) -> float:
     return float(max(r.real for r in roots if abs(r.imag) < 1e-9 and r.real > 0))
 
 
-def _split(s: np.ndarray, n: int) -> np.ndarray:
-    """Every interval of ``s`` split into ``n`` equal parts."""
-    t = np.linspace(0.0, 1.0, n + 1)[:-1]
-    return np.concatenate([s[:-1, None] + t * np.diff(s)[:, None], s[-1:, None]], axis=None)
-
-
 def _grids(half_length: float, block: float, refine: int):
     """Coordinates in units of a: layer x, block x, layer y, block y (module docstring)."""
     g = _outer_growth(half_length - _ZONE, _H, _OUTER)
     out = _H * np.cumsum(g ** np.arange(1, _OUTER + 1))
     out *= (half_length - _ZONE) / out[-1]
     right = np.concatenate([np.linspace(0.0, _ZONE, int(round(_ZONE / _H)) + 1), _ZONE + out])
-    x_layer = _split(np.concatenate([-right[:0:-1], right]), refine)
+    x_layer = fem.split(np.concatenate([-right[:0:-1], right]), refine)
     last = x_layer[-1] - x_layer[-2]
     ext = half_length + fem.graded(block - half_length, last * _GROWTH, _GROWTH)[1:]
     x_block = np.concatenate([-ext[::-1], x_layer, ext])

@@ -271,7 +271,7 @@ def cli(args) -> int:
     t0 = time.perf_counter()
     scene = layer(refine=args.refine, lambda1=args.lambda1 or LAMBDA1)
     t1 = time.perf_counter()
-    cycles = getattr(args, "cycles", "1")
+    cycles = getattr(args, "cycles", None) or "1"
     result = run(scene, args.backend, cycles=cycles if cycles == "steady" else int(cycles))
     t2 = time.perf_counter()
     others = None

@@ -1,0 +1,385 @@
+"""Tables, figures and the markdown report of Example 2 (valve, cotter and retainer).
+
+* :func:`event_rows`: every status change (lift, segment, region, node, change);
+* :func:`increment_rows`: increments per segment beside the paper's;
+* :func:`cycle_rows`: dissipation and wear indicator per region and cycle, the largest net
+  slip and how much the end state still changes from one cycle to the next;
+* :func:`write_report`: ``report.md`` with ``tractions.png`` (pressure and shear per region
+  at A, B, C, D, like the paper's Figs 13–18), ``status.png`` (each region's contact status
+  through the history) and ``cycles.png``;
+* :func:`cli`: ``lcpfric run valve``.
+
+Units: mm, N, MPa; dissipation and wear indicator in N·mm (mJ). ``slip+`` and ``slip−``
+are along each pair's tangent (:mod:`lcpfric.fem.contact`); :func:`directions` says, per
+region, which way along the face that is.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from ..layout import NodeStatus
+from ..optional import require
+from .report import backend_rows, markdown_table
+from .valve import GEOMETRY, PAPER, POINTS, REGIONS, ValveResult, coordinate
+from .valve_paper import observations
+
+__all__ = ["event_rows", "increment_rows", "cycle_rows", "directions", "write_report", "cli"]
+
+_AXIS = {0: "r", 1: "z"}
+_WHO = {REGIONS[0]: ("the cotter", "the valve"), REGIONS[1]: ("the cotter", "the valve"),
+        REGIONS[2]: ("the retainer", "the cotter")}  # contactor, target
+
+
+def segment_name(j: int) -> str:
+    """``"loading A → B"``, ``"unloading B → C"``, ``"reloading C → D"``, …"""
+    names = POINTS if j + 1 < len(POINTS) else tuple(f"P{i}" for i in range(j + 2))
+    what = "loading" if j == 0 else "unloading" if j % 2 else "reloading"
+    return f"{what} {names[j]} → {names[j + 1]}"
+
+
+def _region_of(result: ValveResult) -> tuple[list[str], np.ndarray]:
+    names, coord = [""] * result.scene.problem.k, np.zeros(result.scene.problem.k)
+    for geo, (name, idx) in zip(result.scene.built.model.regions,
+                                result.scene.regions.items(), strict=True):
+        s, _ = coordinate(geo)
+        coord[idx] = s
+        for i in idx:
+            names[i] = name
+    return names, coord
+
+
+def directions(result: ValveResult) -> dict[str, str]:
+    """Per region, what ``slip+`` means: which body slides which way along the face."""
+    out = {}
+    for geo, name in zip(result.scene.built.model.regions, REGIONS, strict=True):
+        s, sign = coordinate(geo)
+        ax = 0 if abs(geo.t[0][0]) > abs(geo.t[0][1]) else 1
+        who, on = _WHO[name]
+        out[name] = (f"{who} slides toward {'increasing' if sign > 0 else 'decreasing'} "
+                     f"{_AXIS[ax]} relative to {on}")
+    return out
+
+
+def event_rows(result: ValveResult) -> list[dict]:
+    """One row per status change along the history."""
+    names, coord = _region_of(result)
+    rows = []
+    for s in result.path.steps[1:]:
+        for c in s.event.changes:
+            rows.append({"lift (mm)": float(s.load), "segment": segment_name(s.segment),
+                         "region": names[c.node], "at (mm)": float(coord[c.node]),
+                         "change": c.how})
+    return rows
+
+
+def increment_rows(result: ValveResult) -> list[dict]:
+    """The increments per segment, beside the paper's (loading, unloading, reloading)."""
+    return [{"segment": segment_name(j), "increments": n,
+             "paper": PAPER["increments"][j] if j < 3 else "—"}
+            for j, n in enumerate(result.increments)]
+
+
+def cycle_rows(result: ValveResult) -> list[dict]:
+    """Per cycle (B → C → D is the second): steps, dissipation and wear indicator per
+    region, the largest net slip and the change of the end state from the cycle before
+    (forces over the path's largest force)."""
+    path, regions = result.path, result.scene.regions
+    cyc = path.cycles()
+    big = max(float(np.abs(s.P).max()) for s in path.steps)
+    rows, prev = [], None
+    for c in cyc:
+        end = path.steps[c.steps[-1]]
+        row = {"cycle": c.index + 1, "steps": len(c.steps)}
+        row |= {f"dissipation {n}": v for n, v in c.by_region(regions).items()}
+        row |= {f"wear {n}": v for n, v in c.by_region(regions, "wear").items()}
+        row["largest net slip (µm)"] = 1e3 * float(np.abs(c.net_slip).max())
+        row["end-state change"] = ("—" if prev is None else
+                                   float(np.abs(end.P - prev.P).max() / big))
+        rows.append(row)
+        prev = end
+    return rows
+
+
+# ------------------------------------------------------------------------------ figures
+_COLOURS = dict(A="tab:gray", B="tab:red", C="tab:blue", D="tab:orange")
+
+
+def _figure(nrows: int, ncols: int, size):
+    require("matplotlib", "studies", "the scene's figures")
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=size)
+    FigureCanvasAgg(fig)
+    axes = np.atleast_2d(fig.subplots(nrows, ncols, squeeze=False))
+    w, h = size
+    fig.subplots_adjust(left=0.8 / w, right=1 - 0.2 / w, top=1 - 0.55 / h,
+                        bottom=1.05 / h, wspace=0.28, hspace=0.32)
+    return fig, axes
+
+
+def _save(fig, out_dir: str, name: str) -> str:
+    fn = os.path.join(out_dir, name)
+    fig.savefig(fn, dpi=110, pil_kwargs={"compress_level": 1})
+    return fn
+
+
+def traction_figure(result: ValveResult, out_dir: str, recovery: str = "lumped") -> str:
+    """``tractions.png``: per region (columns), the pressure p and the shear q at A, B, C, D
+    (filled markers: the node slips in the step ending there; open: it sticks)."""
+    pts = [p for p in ("A", "B", "C", "D") if p in result.points]
+    fig, ax = _figure(2, 3, (12.5, 6.6))
+    tr = {p: result.tractions(p, recovery) for p in pts}
+    for j, (geo, name) in enumerate(zip(result.scene.built.model.regions, REGIONS,
+                                        strict=True)):
+        axis = _AXIS[0 if abs(geo.t[0][0]) > abs(geo.t[0][1]) else 1]
+        idx = result.scene.regions[name]
+        for p in pts:
+            s, pr, q = tr[p][name]
+            o = np.argsort(s)
+            slip = np.array([result.at(p).status[i] in (NodeStatus.SLIP_PLUS,
+                                                         NodeStatus.SLIP_MINUS) for i in idx])
+            for row, v in enumerate((pr, q)):
+                a = ax[row, j]
+                a.plot(s[o], v[o], "-", color=_COLOURS[p], lw=1.2,
+                       label=f"{p} (lift {result.at(p).load:g} mm)")
+                a.plot(s[slip], v[slip], "o", color=_COLOURS[p], ms=4)
+                a.plot(s[~slip], v[~slip], "o", mfc="white", color=_COLOURS[p], ms=4)
+        ax[0, j].set_title(f"region {j + 1}: {name}", fontsize=10)
+        ax[1, j].axhline(0.0, color="k", lw=0.5)
+        ax[1, j].set_xlabel(f"{axis} (mm)")
+    ax[0, 0].set_ylabel("contact pressure p (MPa)")
+    ax[1, 0].set_ylabel("shear q on the contactor (MPa)\nalong increasing r or z")
+    h, lab = ax[0, 0].get_legend_handles_labels()
+    from matplotlib.lines import Line2D
+
+    h += [Line2D([], [], marker="o", ls="", color="k", ms=4, label="node slips"),
+          Line2D([], [], marker="o", ls="", mfc="white", color="k", ms=4, label="node sticks")]
+    fig.legend(h, [x.get_label() for x in h], loc="lower center", ncols=6, fontsize=8,
+               frameon=False)
+    return _save(fig, out_dir, "tractions.png")
+
+
+_STATUS = (NodeStatus.OPEN, NodeStatus.STICK, NodeStatus.SLIP_MINUS, NodeStatus.SLIP_PLUS)
+
+
+def status_figure(result: ValveResult, out_dir: str) -> str:
+    """``status.png``: per region, each node's status (colour) through the history
+    (vertical: pseudo-time, one unit per segment, the load points marked)."""
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    fig, ax = _figure(1, 3, (12.5, 5.6))
+    steps = result.path.steps[1:]
+    t = np.array([result.path.steps[0].time] + [s.time for s in steps])
+    code = np.array([[_STATUS.index(st) for st in s.status] for s in steps])
+    cmap = ListedColormap(["white", "0.8", "tab:blue", "tab:red"])
+    for j, (geo, name) in enumerate(zip(result.scene.built.model.regions, REGIONS,
+                                        strict=True)):
+        s, sign = coordinate(geo)
+        o = np.argsort(s)
+        edges = np.r_[s[o][0], 0.5 * (s[o][1:] + s[o][:-1]), s[o][-1]]
+        c = code[:, result.scene.regions[name][o]]
+        if sign < 0:  # colour by direction along the face: red toward increasing s
+            c = np.where(c >= 2, 5 - c, c)
+        ax[0, j].pcolormesh(edges, t, c, cmap=cmap, vmin=-0.5, vmax=3.5)
+        for p, i in result.points.items():
+            ax[0, j].axhline(result.path.steps[i].time, color="k", lw=0.6)
+            ax[0, j].text(edges[-1], result.path.steps[i].time, f" {p}", va="center",
+                          fontsize=8)
+        ax[0, j].set_title(f"region {j + 1}: {name}", fontsize=10)
+        axis = _AXIS[0 if abs(geo.t[0][0]) > abs(geo.t[0][1]) else 1]
+        ax[0, j].set_xlabel(f"{axis} (mm)")
+        ax[0, j].set_ylim(t[-1], t[0])
+    ax[0, 0].set_ylabel("pseudo-time (one unit per segment; A closed, B full lift, …)")
+    fig.legend(handles=[Patch(fc="white", ec="k", label="open"),
+                        Patch(fc="0.8", label="stick"),
+                        Patch(fc="tab:red", label="contactor slides toward increasing r or z"),
+                        Patch(fc="tab:blue", label="toward decreasing r or z")],
+               loc="lower center", ncols=4, fontsize=8, frameon=False)
+    return _save(fig, out_dir, "status.png")
+
+
+def cycle_figure(result: ValveResult, out_dir: str) -> str:
+    """``cycles.png``: dissipation and wear indicator per region and cycle."""
+    rows = cycle_rows(result)
+    fig, ax = _figure(1, 2, (12.5, 4.2))
+    n = [r["cycle"] for r in rows]
+    for name, mk in zip(REGIONS, "osD", strict=True):
+        for a, what in zip(ax[0], ("dissipation", "wear"), strict=True):
+            a.semilogy(n, [max(r[f"{what} {name}"], 1e-300) for r in rows], mk + "-",
+                       label=name)
+    ax[0, 0].set_ylabel("dissipation per cycle (N·mm)")
+    ax[0, 1].set_ylabel("wear indicator ∫ P |ds| per cycle (N·mm)")
+    for a in ax[0]:
+        a.set_xlabel("cycle (1: A → B → C, 2: C → D → E, …)")
+        a.set_xticks(n)
+    h, lab = ax[0, 0].get_legend_handles_labels()
+    fig.legend(h, lab, loc="lower center", ncols=3, fontsize=8, frameon=False)
+    return _save(fig, out_dir, "cycles.png")
+
+
+# ------------------------------------------------------------------------------- report
+def model_rows(result: ValveResult) -> list[dict]:
+    """The model's dimensions, loads and mesh (representative, not the paper's drawing)."""
+    g, sc = GEOMETRY, result.scene
+    sp = sc.params["springs"]
+    nodes = [len(sc.regions[n]) for n in REGIONS]
+    return [
+        {"item": "valve stem", "value": f"Ø {2 * g['stem_radius']:g} mm, groove z = "
+         f"{g['groove'][0]:g} … {g['groove'][1]:g} mm, bottom Ø {2 * g['groove_radius']:g} mm; "
+         f"modelled z = {g['stem'][0]:g} … {g['stem'][1]:g} mm, point a (r = 0, z = "
+         f"{g['stem'][0]:g}) fixed axially"},
+        {"item": "cotter", "value": f"z = {g['cotter'][0]:g} … {g['cotter'][1]:g} mm, bore "
+         f"Ø {2 * g['stem_radius']:g} mm below the bead (relieved by {g['relief']:g} mm above "
+         f"it), bead z = {g['bead'][0]:g} … {g['bead'][1]:g} mm to Ø {2 * g['bead_radius']:g} "
+         f"mm, cone half-angle {g['cone_angle']:g}° from Ø {2 * g['cone_radius']:g} mm; rigid "
+         "axial motion"},
+        {"item": "retainer", "value": f"cone z = {g['retainer'][0]:g} … {g['retainer'][1]:g} "
+         f"mm, hub Ø {2 * g['hub_radius']:g} mm, flange z = {g['flange'][0]:g} … "
+         f"{g['flange'][1]:g} mm to Ø {2 * g['flange_radius']:g} mm; springs at r = "
+         f"{g['d']:g} (d) and {g['e']:g} mm (e); rigid axial motion"},
+        {"item": "springs", "value": ", ".join(
+            f"{k} {v['preload']:g} N + {v['rate']:g} N/mm × lift" for k, v in sp.items())
+         + f"; full lift {sc.params['lift']:g} mm"},
+        {"item": "material, friction", "value": f"E = {sc.params['E'] / 1e3:g} GPa, ν = "
+         f"{sc.params['nu']:g}, μ = {sc.params['mu']:g} on every region (the paper's)"},
+        {"item": "mesh (refine " + str(sc.params["refine"]) + ")", "value":
+         f"quadrilaterals valve {sc.quads['valve']}, cotter {sc.quads['cotter']}, retainer "
+         f"{sc.quads['retainer']} (paper {', '.join(map(str, PAPER['quads']))}); contact "
+         f"nodes {', '.join(map(str, nodes))} (paper {', '.join(map(str, PAPER['nodes']))})"},
+    ]
+
+
+def _paper_rows(result: ValveResult) -> list[dict]:
+    return [{"paper": o.statement, "this run": o.ours, "verdict": o.verdict,
+             "why it differs": o.why or "—"} for o in observations(result)]
+
+
+def periodic_lines(result: ValveResult) -> list[str]:
+    """The report's section on the cycles and the steady response."""
+    st = result.path.steady_state()
+    when = (f" from cycle {st.from_cycle + 1} on" if st.from_cycle is not None else "")
+    return ["## Periodic response", "",
+            f"{st.cycles} cycles (cycle 1: A → B → C, then C → D → E, …). Steady response "
+            f"(the library's test: the end state repeats to 1e-8 of the largest force and "
+            f"displacement): **{st.response}**{when}. The end-state change is the largest "
+            "change of a contact force from one cycle's end to the next, over the path's "
+            "largest force: where it shrinks steadily the response is settling (each cycle "
+            "leaves a smaller net slip), not yet repeating.", "",
+            markdown_table(cycle_rows(result))]
+
+
+def write_report(result: ValveResult, out_dir: str, *, backends: list[dict] | None = None,
+                 timings: dict | None = None, recovery: str = "lumped") -> str:
+    """Write the figures and ``report.md`` into ``out_dir``; returns the report's path."""
+    os.makedirs(out_dir, exist_ok=True)
+    traction_figure(result, out_dir, recovery)
+    status_figure(result, out_dir)
+    several = len(result.path.cycles()) > 1
+    if several:
+        cycle_figure(result, out_dir)
+    dirs = directions(result)
+    lines = [
+        "# Example 2: valve, cotter and retainer under periodic spring forces", "",
+        "Three axisymmetric bodies: the valve stem, the split conical cotter in its groove "
+        "(modelled as a full ring, as in the paper) and the spring retainer on the cotter's "
+        "cone; the two valve springs push the retainer toward the stem's tip at radii d and "
+        "e. Coordinates (r, z), z along the stem toward its tip; mm, N, MPa. The load "
+        "parameter is the valve's **lift s** (mm): closed (A), full lift (B), closed (C), "
+        "full lift (D), …; the spring forces are affine in s and not proportional to each "
+        "other. **p**: contact pressure, **q**: shear traction on the contactor (the cotter "
+        "in regions 1 and 2, the retainer in region 3) along increasing r (region 1) or z "
+        "(regions 2, 3); tractions are nodal forces over ring areas "
+        f"({recovery} recovery). Backend `{result.path.backend}`.", "",
+        "**The geometry is representative, not the paper's**: the paper's drawing (Fig. 11) "
+        "and spring forces (Fig. 12) are not in its text, so the dimensions are typical of "
+        "a small motorcycle engine's valve train, chosen by us (`lcpfric.scenes.valve`). "
+        "The comparison with the paper is therefore qualitative, statement by statement.",
+        "", "## Model", "", markdown_table(model_rows(result)),
+        "Meshes match node to node on every contact face: all three bodies are cut from one "
+        "grid of column lines (the cone is a slanted line) and rows, so shared faces have "
+        "the same nodes. The grid carries each face's spacing through its body, hence more "
+        "quadrilaterals in the valve than the paper's.", "",
+        "## The paper's statements, checked", "",
+        "Back slip: slip opposite to the region's slip at full lift B. "
+        + "; ".join(f"slip+ in {n}: {d}" for n, d in dirs.items()) + ".", "",
+        markdown_table(_paper_rows(result)),
+        "## Increments", "",
+        "The stepper ends every increment at the next status change of any node (or at a "
+        "segment's end), so the count per segment is the number of status changes on it.",
+        "", markdown_table(increment_rows(result))]
+    if several:
+        lines += periodic_lines(result)
+    lines += ["## Events", "", markdown_table(event_rows(result))]
+    if backends:
+        lines += ["## Backends against Lemke", "", markdown_table(backends)]
+    if timings:
+        lines += ["## Timings (s)", "", markdown_table([timings])]
+    lines += ["## Figures", "",
+              "Pressure and shear per region at A, B, C and D (the paper's Figs 13–18); "
+              "filled markers: the node slips in the step ending there, open: it sticks (or "
+              "is open, p = 0): ![tractions](tractions.png)", "",
+              "Contact status of every node through the history (rows: steps, in "
+              "pseudo-time; the horizontal lines are the load points): "
+              "![status](status.png)", ""]
+    if several:
+        lines += ["Dissipation and wear indicator per region and cycle: "
+                  "![cycles](cycles.png)", ""]
+    fn = os.path.join(out_dir, "report.md")
+    with open(fn, "w", encoding="utf-8") as f:
+        f.write("\n".join(lines))
+    return fn
+
+
+# ------------------------------------------------------------------------- command line
+_LAYER_ONLY = (("lambda1", None), ("converged", None), ("find_reload_threshold", False))
+
+
+def cli(args) -> int:
+    """``lcpfric run valve``: run, print the comparison and increments, write the report."""
+    import time
+
+    from ..errors import InputError
+    from .valve import run, valve_cotter
+
+    for opt, default in _LAYER_ONLY:
+        if getattr(args, opt, default) not in (default,):
+            raise InputError(f"--{opt.replace('_', '-')}: not an option of scene valve "
+                             "(its history is the lift, closed → full lift, repeated)")
+    cycles = getattr(args, "cycles", None) or "2"
+    if cycles == "steady":
+        raise InputError("--cycles: scene valve takes a number of lift cycles (its response "
+                         "settles slowly; see the report's periodic response)")
+    t0 = time.perf_counter()
+    scene = valve_cotter(refine=args.refine, cycles=int(cycles))
+    t1 = time.perf_counter()
+    result = run(scene, args.backend)
+    t2 = time.perf_counter()
+    others = None
+    if args.backend != "lemke":
+        ref = run(scene, "lemke")
+        others = backend_rows(ref, {args.backend: result})
+    timings = {"FE assembly + condensation": t1 - t0, "history": t2 - t1,
+               "solve (backend)": result.time}
+    print(f"Example 2: {scene.problem.k} contact nodes "
+          f"({', '.join(f'{n} {len(i)}' for n, i in scene.regions.items())}), quadrilaterals "
+          f"{scene.quads}, backend {args.backend}, {len(result.increments) // 2} lift cycles")
+    print("\nThe paper's statements\n" + markdown_table(
+        [{k: r[k] for k in ("paper", "this run", "verdict")} for r in _paper_rows(result)]))
+    print("Increments\n" + markdown_table(increment_rows(result)))
+    if len(result.path.cycles()) > 1:
+        print("Cycles\n" + markdown_table(cycle_rows(result)))
+    if others:
+        print("Backends against Lemke\n" + markdown_table(others))
+    if args.out:
+        t3 = time.perf_counter()
+        fn = write_report(result, args.out, backends=others, timings=timings,
+                          recovery=getattr(args, "recovery", "lumped"))
+        timings["report + figures"] = time.perf_counter() - t3
+        print(f"report: {fn}")
+    print("Timings (s)\n" + markdown_table([timings]))
+    return 0
