@@ -15,6 +15,7 @@ from lcpfric.scenes import SCENES
 from lcpfric.scenes.valve import GEOMETRY, PAPER, REGIONS, SPRINGS, run, valve_cotter
 from lcpfric.scenes.valve_paper import observations
 from lcpfric.scenes.valve_report import cycle_rows, event_rows, increment_rows
+from lcpfric.testing import time_limit
 
 SLIP = {NodeStatus.SLIP_PLUS: 1, NodeStatus.SLIP_MINUS: -1}
 
@@ -266,3 +267,52 @@ def test_cli_writes_the_report(tmp_path, capsys):
 def test_cli_bad_arguments_exit_2(argv, words, capsys):
     assert main(argv) == 2
     assert words in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------------------ backends
+# μ = 0.3 > tan 7° ≈ 0.123: the cone is self-locking. The QP backends solve the LCP by a
+# fixed point on the normal forces (a Tresca bound μP from the last iterate); on the wedge
+# the retainer's balance N sin α + (bound) cos α = F gives the next N from the last one
+# with slope −μ cos α / sin α, of magnitude > 1 exactly when μ > tan α, so the iteration
+# cannot settle at the paper's μ and can at μ = 0.1.
+@pytest.fixture(scope="module")
+def lemke_one_cycle():
+    return {mu: run(valve_cotter(mu=mu, cycles=1)) for mu in (0.3, 0.1)}
+
+
+def _same_events(a, b):
+    ev = [[(s.segment, c.node, c.after) for c in s.event.changes] for s in a.path.steps]
+    return ev == [[(s.segment, c.node, c.after) for c in s.event.changes]
+                  for s in b.path.steps]
+
+
+def test_qp_backends_never_return_a_wrong_path_on_the_self_locking_wedge(
+        qp_backend, lemke_one_cycle, tolerance):
+    """At the paper's μ a QP backend either says it failed (SolveFailed) or follows
+    Lemke's event sequence; measured: all fail at the first solve."""
+    sc = valve_cotter(cycles=1)
+    # the slowest measured failure took 0.9 s (cvxpy): 60 s is far beyond any honest one
+    with time_limit(60):
+        try:
+            res = run(sc, qp_backend, tol=tolerance.solve, **tolerance.options())
+        except lcpfric.SolveFailed as exc:
+            assert "not converged" in str(exc) or "not found" in str(exc)
+            return
+    assert _same_events(res, lemke_one_cycle[0.3])
+
+
+@pytest.mark.slow
+def test_qp_backends_reproduce_lemkes_events_below_self_locking(
+        qp_backend, lemke_one_cycle, tolerance, request):
+    if "valve" in tolerance.known_failures:  # measured: a wrong event order (tolerances.py)
+        request.applymarker(pytest.mark.xfail(strict=True, raises=AssertionError,
+                                              reason=tolerance.known_failures["valve"]))
+    if "valve" in tolerance.fragile:  # gives up (SolveFailed) or finishes, run to run
+        request.applymarker(pytest.mark.xfail(strict=False, raises=lcpfric.SolveFailed,
+                                              reason=tolerance.fragile["valve"]))
+    sc = valve_cotter(mu=0.1, cycles=1)
+    with time_limit(120):  # the slowest measured: 4.0 s (qpsolvers:scs)
+        res = run(sc, qp_backend, tol=tolerance.solve, **tolerance.options())
+    ref = lemke_one_cycle[0.1]
+    assert _same_events(res, ref)
+    assert np.max(np.abs(res.path.loads - ref.path.loads)) < tolerance.dlambda * 7.5

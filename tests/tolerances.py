@@ -97,6 +97,12 @@ _CLARABEL_STALL = (
     # exact one, so the polish cannot land (the natural residual that used to certify was
     # 9e-9 there).
     "Tresca fixed point stalls at A with forces 3.6e-4 off (measure 6.4e-7)")
+# fragile["valve"], known_failures["valve"]. Example 2 at μ = 0.1 (below self-locking, where
+# the fixed point can converge; tests/test_scene_valve.py), measured: Clarabel (and cvxpy,
+# and qpsolvers:clarabel) stall near the first full-lift step at a measure of 6e-8 or finish,
+# depending on the run; HiGHS finishes but, at its tolerance 1e-7, moves two grazing status
+# changes 0.023 and 0.048 mm of lift early (a wrong event order, an AssertionError).
+_VALVE_STALL = "Tresca fixed point stalls near full lift at a measure of 6e-8 (μ = 0.1)"
 TOLERANCES: dict[tuple[str, str | None], Tol] = {
     # pivoting in double precision: residuals ~1e-15 measured; 1e-10 is the library default
     ("lemke", None): Tol(1e-10, 1e-7, must_solve=True),
@@ -107,23 +113,28 @@ TOLERANCES: dict[tuple[str, str | None], Tol] = {
     # interior point at eps 1e-10: iterates stay O(√gap) inside at degenerate (grazing)
     # nodes, so the fixed point needs the basis polish to get below ~1e-7
     ("clarabel", "high"): Tol(1e-8, 1e-5, units=1e-9, must_solve=True,
-                              known_failures={"layer": _CLARABEL_STALL}),
+                              known_failures={"layer": _CLARABEL_STALL},
+                              fragile={"valve": _VALVE_STALL}),
     # proximal augmented Lagrangian at eps 1e-11: measured residuals 1e-12 … 1e-19
     ("proxqp", "high"): Tol(1e-9, 1e-6, units=1e-10, must_solve=True),
     # cvxpy hands the same QPs to Clarabel: the same limits as Clarabel
     ("cvxpy", "high"): Tol(1e-8, 1e-5, units=1e-9, must_solve=True, known_failures={
-        "layer": "the same QPs as clarabel: stalls at A (measure 6.4e-7)"}),
+        "layer": "the same QPs as clarabel: stalls at A (measure 6.4e-7)"},
+                                fragile={"valve": _VALVE_STALL}),
     # the generic path rebuilds the solver each call; tolerances as for the native backends
     ("qpsolvers:osqp", "high"): Tol(1e-9, 1e-6, units=1e-8,
                                     fragile={"layer": _ROUNDOFF_GIVES_UP}),
     # through qpsolvers (a new Clarabel solver per QP, no warm start) the Tresca fixed point
     # does not converge at a segment end of Example 1
     ("qpsolvers:clarabel", "high"): Tol(1e-8, 1e-5, units=1e-9, known_failures={
-        "layer": "Tresca fixed point: no convergence at a segment end"}),
+        "layer": "Tresca fixed point: no convergence at a segment end"},
+                                        fragile={"valve": _VALVE_STALL}),
     ("qpsolvers:proxqp", "high"): Tol(1e-9, 1e-6, units=1e-10),
     # HiGHS' QP solver stops at feasibility tolerances ≥ 1e-10: measured stalls at 3e-8
     ("qpsolvers:highs", "high"): Tol(1e-7, 1e-4, units=1e-9,
-                                     fragile={"layer": _ROUNDOFF_GIVES_UP}),
+                                     fragile={"layer": _ROUNDOFF_GIVES_UP},
+                                     known_failures={"valve": "at its tolerance 1e-7 two "
+                                                     "grazing status changes come early"}),
     # SCS (conic ADMM, eps floored at 1e-9): measured residuals 1e-9 … 1e-16. It stops at a
     # coarser residual on Example 1; dlambda 1e-2 still keeps the order of the closest
     # events (0.03 apart there)
