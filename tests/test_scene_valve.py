@@ -316,3 +316,10 @@ def test_qp_backends_reproduce_lemkes_events_below_self_locking(
     ref = lemke_one_cycle[0.1]
     assert _same_events(res, ref)
     assert np.max(np.abs(res.path.loads - ref.path.loads)) < tolerance.dlambda * 7.5
+
+
+def test_cli_says_why_a_qp_backend_fails_on_the_self_locking_cone(capsys):
+    pytest.importorskip("osqp")
+    assert main(["run", "valve", "--backend", "osqp"]) == 2
+    err = capsys.readouterr().err
+    assert "fixed point" in err and "self-locking" in err and "tan α" in err

@@ -16,6 +16,7 @@ region, which way along the face that is.
 
 from __future__ import annotations
 
+import math
 import os
 
 import numpy as np
@@ -259,6 +260,22 @@ def _paper_rows(result: ValveResult) -> list[dict]:
              "why it differs": o.why or "—"} for o in observations(result)]
 
 
+#: Why the QP backends cannot follow the paper's case (tests/test_scene_valve.py measures it).
+SELF_LOCKING = (
+    "The cone is self-locking here (μ > tan α). The QP backends solve each increment by a "
+    "fixed point on the normal forces, each QP with the friction bound μP of the last "
+    "iterate; on a wedge the retainer's axial balance N sin α + (bound) cos α = F makes the "
+    "next normal force depend on the last one with slope −μ cos α / sin α, larger than 1 in "
+    "magnitude exactly when μ > tan α, so that iteration cannot settle and the backend says "
+    "it failed. Lemke solves the LCP itself and is not affected; below self-locking "
+    "(μ = 0.1) the QP backends converge.")
+
+
+def self_locking(scene) -> bool:
+    """Whether the scene's cone is self-locking, μ > tan α."""
+    return scene.params["mu"] > math.tan(math.radians(GEOMETRY["cone_angle"]))
+
+
 def periodic_lines(result: ValveResult) -> list[str]:
     """The report's section on the cycles and the steady response."""
     st = result.path.steady_state()
@@ -317,6 +334,9 @@ def write_report(result: ValveResult, out_dir: str, *, backends: list[dict] | No
     lines += ["## Events", "", markdown_table(event_rows(result))]
     if backends:
         lines += ["## Backends against Lemke", "", markdown_table(backends)]
+    if self_locking(result.scene):
+        lines += ["## Backends", "", SELF_LOCKING + " `studies/valve_convergence.py` runs "
+                  "every installed backend at μ = 0.3 and 0.1.", ""]
     if timings:
         lines += ["## Timings (s)", "", markdown_table([timings])]
     lines += ["## Figures", "",
@@ -343,7 +363,7 @@ def cli(args) -> int:
     """``lcpfric run valve``: run, print the comparison and increments, write the report."""
     import time
 
-    from ..errors import InputError
+    from ..errors import InputError, SolveFailed
     from .valve import run, valve_cotter
 
     for opt, default in _LAYER_ONLY:
@@ -357,7 +377,12 @@ def cli(args) -> int:
     t0 = time.perf_counter()
     scene = valve_cotter(refine=args.refine, cycles=int(cycles))
     t1 = time.perf_counter()
-    result = run(scene, args.backend)
+    try:
+        result = run(scene, args.backend)
+    except SolveFailed as exc:
+        if args.backend != "lemke" and self_locking(scene):
+            raise SolveFailed(f"{exc}\n{SELF_LOCKING}", exc.solution, exc.path) from exc
+        raise
     t2 = time.perf_counter()
     others = None
     if args.backend != "lemke":
