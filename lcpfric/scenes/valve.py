@@ -41,7 +41,7 @@ points, and node-to-node pairing matches them exactly (zero offset, zero gap). `
 splits every row and every column interval into ``N``.
 
 Default mesh: 10, 14 and 23 contact nodes in regions 1, 2 and 3 (the paper's counts);
-412 quadrilaterals in the valve, 141 in the cotter, 92 in the retainer (the paper: 105, 133,
+412 quadrilaterals in the valve, 132 in the cotter, 92 in the retainer (the paper: 105, 133,
 86). A tensor-product grid carries each contact face's node spacing through its whole body:
 the flank's ten nodes over 0.45 mm run down the stem's outer layer, hence the valve's count.
 
