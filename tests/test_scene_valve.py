@@ -262,7 +262,7 @@ def test_cli_writes_the_report(tmp_path, capsys):
 
 @pytest.mark.parametrize("argv, words", [
     (["run", "valve", "--lambda1", "3"], "--lambda1"),
-    (["run", "valve", "--cycles", "steady"], "--cycles"),
+    (["run", "valve", "--cycles", "0"], "--cycles"),
     (["run", "valve", "--refine", "0"], "--refine")])
 def test_cli_bad_arguments_exit_2(argv, words, capsys):
     assert main(argv) == 2

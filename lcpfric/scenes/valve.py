@@ -91,7 +91,8 @@ SPRINGS = dict(inner=dict(preload=60.0, rate=10.0), outer=dict(preload=140.0, ra
 LIFT = 7.5
 #: The contact regions in the problem's order (module docstring).
 REGIONS = ("valve-cotter 1", "valve-cotter 2", "cotter-retainer")
-#: The load points: A closed, B full lift, C closed, D full lift (and on, one per half cycle).
+#: The load points: A closed, B full lift, C closed, D full lift, …, one per half cycle (after
+#: H: P8, P9, …).
 POINTS = ("A", "B", "C", "D", "E", "F", "G", "H")
 #: What the paper reports (§4, Example 2): its contact node counts and the increments it
 #: took on loading (A → B), unloading (B → C) and reloading (C → D).
@@ -289,7 +290,7 @@ def summarize(scene: ValveScene, path) -> ValveResult:
     n = len(path.history.segments)
     ends = [max(i for i, s in enumerate(path.steps) if s.segment == j) for j in range(n)
             if any(s.segment == j for s in path.steps)]
-    names = POINTS if n < len(POINTS) else tuple(f"P{j}" for j in range(n + 1))
+    names = POINTS + tuple(f"P{j}" for j in range(len(POINTS), n + 1))
     points = {names[0]: 0} | {names[j + 1]: i for j, i in enumerate(ends)}
     return ValveResult(scene=scene, path=path, points=points,
                        increments=tuple(sum(1 for s in path.steps if s.segment == j)

@@ -34,7 +34,7 @@ _WHO = {REGIONS[0]: ("the cotter", "the valve"), REGIONS[1]: ("the cotter", "the
 
 def segment_name(j: int) -> str:
     """``"loading A → B"``, ``"unloading B → C"``, ``"reloading C → D"``, …"""
-    names = POINTS if j + 1 < len(POINTS) else tuple(f"P{i}" for i in range(j + 2))
+    names = POINTS + tuple(f"P{i}" for i in range(len(POINTS), j + 2))
     what = "loading" if j == 0 else "unloading" if j % 2 else "reloading"
     return f"{what} {names[j]} → {names[j + 1]}"
 
@@ -237,6 +237,8 @@ def write_report(result: ValveResult, out_dir: str, *, backends: list[dict] | No
 
 
 # ------------------------------------------------------------------------- command line
+#: ``--cycles steady``: at most this many lift cycles (``follow(..., until="steady")``).
+STEADY_CYCLES = 20
 _LAYER_ONLY = (("lambda1", None), ("converged", None), ("find_reload_threshold", False))
 
 
@@ -252,14 +254,12 @@ def cli(args) -> int:
             raise InputError(f"--{opt.replace('_', '-')}: not an option of scene valve "
                              "(its history is the lift, closed → full lift, repeated)")
     cycles = getattr(args, "cycles", None) or "2"
-    if cycles == "steady":
-        raise InputError("--cycles: scene valve takes a number of lift cycles (its response "
-                         "settles slowly; see the report's periodic response)")
+    steady = dict(until="steady", max_cycles=STEADY_CYCLES) if cycles == "steady" else {}
     t0 = time.perf_counter()
-    scene = valve_cotter(refine=args.refine, cycles=int(cycles))
+    scene = valve_cotter(refine=args.refine, cycles=1 if steady else int(cycles))
     t1 = time.perf_counter()
     try:
-        result = run(scene, args.backend)
+        result = run(scene, args.backend, **steady)
     except SolveFailed as exc:
         if args.backend != "lemke" and self_locking(scene):
             raise SolveFailed(f"{exc}\n{SELF_LOCKING}", exc.solution, exc.path) from exc
@@ -267,13 +267,13 @@ def cli(args) -> int:
     t2 = time.perf_counter()
     others = None
     if args.backend != "lemke":
-        ref = run(scene, "lemke")
+        ref = run(scene, "lemke", **steady)
         others = backend_rows(ref, {args.backend: result})
     timings = {"FE assembly + condensation": t1 - t0, "history": t2 - t1,
                "solve (backend)": result.time}
     print(f"Example 2: {scene.problem.k} contact nodes "
           f"({', '.join(f'{n} {len(i)}' for n, i in scene.regions.items())}), quadrilaterals "
-          f"{scene.quads}, backend {args.backend}, {len(result.increments) // 2} lift cycles")
+          f"{scene.quads}, backend {args.backend}, {len(result.path.cycles())} lift cycles")
     print("\nThe paper's statements\n" + markdown_table(
         [{k: r[k] for k in ("paper", "this run", "verdict")} for r in _paper_rows(result)]))
     print("Increments\n" + markdown_table(increment_rows(result)))
