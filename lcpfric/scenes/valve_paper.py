@@ -101,11 +101,11 @@ def observations(result: ValveResult) -> list[Observation]:
         "back-slips.", f"{int(back2.sum())} of {r2.size} nodes back-slip; "
         f"{int((~ever_closed2).sum())} never close (at z = {_at(s2, ~ever_closed2)})",
         v, "" if v == "holds" else
-        "every node of region 2 that closes during unloading back-slips, but the bore does "
-        "not close all along its length: next to the groove it stays open, and where it is "
-        "open at B it closes during unloading (a node that closes while the bore is "
-        "unloaded slips back at once); our bore, with one groove and a relieved bore above "
-        "the bead, is not the paper's"))
+        "every node of region 2 that is closed at some time of the unloading back-slips, "
+        "but the bore is not closed all along its length: at full lift it touches the stem "
+        "only over part of it and closes further as the springs relax, but not next to "
+        "the groove nor at its lower end; our bore (one groove, relieved above the bead) "
+        "is not the paper's"))
 
     # 4. region 3 back-slips in its middle, ends stick
     d3 = _loading_direction(result, r3)
@@ -129,9 +129,9 @@ def observations(result: ValveResult) -> list[Observation]:
         "region 3 back-slips in its middle", "On unloading, region 3 back-slips in its "
         "middle and sticks near both ends.", ours, v, "" if v == "holds" else
         f"the lower end sticks and the middle back-slips, but near the upper end the cone "
-        f"slips forward (z {fwd.min():.3g} … {fwd.max():.3g} mm at C): that part is open "
-        "at full lift and closes during unloading, dragged the loading way by the "
-        "retainer sinking on the cotter" if fwd.size else "see the status figure"))
+        f"slips the loading way (z {fwd.min():.3g} … {fwd.max():.3g} mm at C): that part is "
+        "open at full lift and closes during the unloading, slipping as it closes"
+        if fwd.size else "see the status figure"))
 
     # 5. region 1 does not slip on unloading
     d1 = _loading_direction(result, r1)
@@ -146,9 +146,9 @@ def observations(result: ValveResult) -> list[Observation]:
         f"({'back' if np.any(unl[:, r1] == -d1) else 'the loading way'}): the first from a "
         f"lift of {first:.3g} mm, {n1.max()} at once below {most:.3g} mm",
         "holds" if first is None else "differs", "" if first is None else
-        "as the springs relax, the cotter's skirt closes onto the stem (region 2 closes "
-        "node by node) and the cotter's section turns about its bead, so the bead slides "
-        "along the flank; in the paper's geometry, not in its text, the bead locks"))
+        "as the springs relax, the bead goes on sliding inward along the flank (the way it "
+        "slid on loading) while the cotter's bore closes onto the stem node by node "
+        "(region 2); the paper, with a geometry not in its text, reports no slip there"))
 
     # 6. pressure and shear at C exceed B and D in region 2 and at region 3's ends
     def exceeds(name, sel):
@@ -170,10 +170,9 @@ def observations(result: ValveResult) -> list[Observation]:
         f"region 2: {int(ok2.sum())} of {int(c2.sum())} nodes closed at C exceed both; "
         f"region 3's end zones: {int(ok3.sum())} of {int(ends.sum())}", v,
         "" if v == "holds" else
-        "in region 2 it holds at every node that is closed at C (the frictional lock "
-        "keeps the bore pressed while the springs relax); region 3's sticking ends carry "
-        "less at C than at full lift, and the rise at C is instead in the cone's middle, "
-        "which is open at B and closed at C"))
+        "in region 2 it holds at every node that is closed at C (the paper attributes the "
+        "rise to friction); region 3's sticking end carries less at C than at full lift, "
+        "and the rise at C is instead in the cone's middle, open at B and closed at C"))
 
     # 7. A and C differ at the same load
     fa = {n: result.at("A").P[sc.regions[n]].sum() for n in REGIONS}

@@ -21,6 +21,7 @@ import os
 
 import numpy as np
 
+from ..layout import NodeStatus
 from .report import backend_rows, markdown_table
 from .valve import GEOMETRY, PAPER, POINTS, REGIONS, ValveResult, coordinate
 from .valve_paper import observations
@@ -155,6 +156,41 @@ def self_locking(scene) -> bool:
     return scene.params["mu"] > math.tan(math.radians(GEOMETRY["cone_angle"]))
 
 
+def check_lines(result: ValveResult) -> list[str]:
+    """The report's checks from first principles: the axial balance of the cotter and the
+    retainer at every step, summed from the pair forces (ring totals), and the wedge at B."""
+    sc = result.scene
+    geo = dict(zip(REGIONS, sc.built.model.regions, strict=True))
+
+    def fz(step, name):  # axial force on the region's contactor
+        idx, g = sc.regions[name], geo[name]
+        return float(np.sum(-step.P[idx] * g.n[:, 1] + step.S_T[idx] * g.t[:, 1]))
+
+    worst = {"retainer": 0.0, "cotter": 0.0}
+    for st in result.path.steps:
+        F = sum(sc.springs(st.load).values())
+        worst["retainer"] = max(worst["retainer"], abs(fz(st, REGIONS[2]) + F) / F)
+        worst["cotter"] = max(worst["cotter"], abs(fz(st, REGIONS[0]) + fz(st, REGIONS[1])
+                                                    - fz(st, REGIONS[2])) / F)
+    B = result.at("B")
+    al, mu = math.radians(GEOMETRY["cone_angle"]), sc.params["mu"]
+    cone = [B.status[i] for i in sc.regions[REGIONS[2]] if B.status[i] is not NodeStatus.OPEN]
+    N = float(B.P[sc.regions[REGIONS[2]]].sum())
+    F = sum(sc.springs(B.load).values())
+    wedge = N * (math.sin(al) + mu * math.cos(al))
+    lines = [f"Axial balance at every step, summed from the pair forces (−P n + S_T t on the "
+             f"contactor, the opposite on the target) and the spring forces: the largest "
+             f"imbalance is {worst['retainer']:.1e} of the spring force on the retainer and "
+             f"{worst['cotter']:.1e} on the cotter."]
+    if len(set(cone)) == 1 and cone[0] is not NodeStatus.STICK:
+        lines.append(f"At B every closed node of the cone slips the same way, so the "
+                     f"retainer is a wedge: N (sin α + μ cos α) = {wedge:.6g} N against the "
+                     f"spring force {F:.6g} N (N = {N:.6g} N, the cone's normal force).")
+    lines.append("Mesh convergence and every backend: "
+                 "`studies/results/valve_convergence.md`.")
+    return ["## Checks", "", " ".join(lines), ""]
+
+
 def periodic_lines(result: ValveResult) -> list[str]:
     """The report's section on the cycles and the steady response."""
     st = result.path.steady_state()
@@ -165,7 +201,10 @@ def periodic_lines(result: ValveResult) -> list[str]:
             f"displacement): **{st.response}**{when}. The end-state change is the largest "
             "change of a contact force from one cycle's end to the next, over the path's "
             "largest force: where it shrinks steadily the response is settling (each cycle "
-            "leaves a smaller net slip), not yet repeating.", "",
+            "leaves a smaller net slip), not yet repeating. Dissipation ∫|S_T| |ds| and the "
+            "wear indicator ∫P |ds| per region and cycle are in N·mm, exact per step; "
+            f"`--cycles N` or `--cycles steady` (at most {STEADY_CYCLES} cycles) follows the "
+            "trend further.", "",
             markdown_table(cycle_rows(result))]
 
 
@@ -209,7 +248,7 @@ def write_report(result: ValveResult, out_dir: str, *, backends: list[dict] | No
         "## Increments", "",
         "The stepper ends every increment at the next status change of any node (or at a "
         "segment's end), so the count per segment is the number of status changes on it.",
-        "", markdown_table(increment_rows(result))]
+        "", markdown_table(increment_rows(result))] + check_lines(result)
     if several:
         lines += periodic_lines(result)
     lines += ["## Events", "", markdown_table(event_rows(result))]
