@@ -323,3 +323,37 @@ def test_cli_says_why_a_qp_backend_fails_on_the_self_locking_cone(capsys):
     assert main(["run", "valve", "--backend", "osqp"]) == 2
     err = capsys.readouterr().err
     assert "fixed point" in err and "self-locking" in err and "tan α" in err
+
+
+# ---------------------------------------------------------------------------------- units
+@pytest.mark.parametrize("units", [(1e-8, 1.0), (1e8, 1.0), (1.0, 1e-8), (1.0, 1e8),
+                                   (1.0, 1e-3)], ids=str)
+def test_the_valve_in_other_units_follows_the_same_path(scene, units):
+    """Forces × c and lengths × l (the last: mm → m): one lift cycle gives the same
+    statuses and events, and the forces, mapped back, agree to 1e-8 of their largest (both
+    paths are exact up to round-off; the copy carries one rounding per entry). The LCP of
+    the first solve is checked against its definition here, each row relative to its own
+    scale (|M| |w| + |r|, floored within its block of eq. (43), whose rows share units), so
+    the 1e-10 holds at any units; Lemke's residuals are ~1e-15."""
+    from test_units import in_units
+
+    c, ell = units
+    one = valve_cotter(cycles=1)
+    ref = run(one)
+    p2 = in_units(one.problem, c, ell)
+    other = lcpfric.follow(p2, one.history)
+    assert [s.status for s in other.steps] == [s.status for s in ref.path.steps]
+    np.testing.assert_allclose(other.loads, ref.path.loads, rtol=0, atol=1e-9 * 7.5)
+    F = np.array([np.concatenate([s.P, s.S_T]) for s in ref.path.steps])
+    F2 = np.array([np.concatenate([s.P, s.S_T]) for s in other.steps]) / c
+    assert np.abs(F2 - F).max() <= 1e-8 * np.abs(F).max()
+    lcp = p2.lcp()  # the installation: every entry of w ≥ 0 (rigid motions as q± ≥ 0)
+    w = lcpfric.solve(lcp, backend="lemke").w
+    z = lcp.M @ w + lcp.r
+    scale = np.abs(lcp.M) @ np.abs(w) + np.abs(lcp.r)  # each row's own size, floored at
+    kind = np.array([lcp.layout.kind(i, "z") for i in range(lcp.n)])  # 1e-12 of its block's
+    for b in set(kind):  # (a row of an open node's zero forces is round-off alone)
+        scale[kind == b] = np.maximum(scale[kind == b], 1e-12 * scale[kind == b].max())
+    assert np.all(w >= -1e-12 * np.abs(w).max())
+    assert np.all(z >= -1e-10 * scale)
+    assert np.all(np.minimum(w / np.abs(w).max(), z / scale) <= 1e-10)  # one of them is 0
