@@ -357,3 +357,19 @@ def test_the_valve_in_other_units_follows_the_same_path(scene, units):
     assert np.all(w >= -1e-12 * np.abs(w).max())
     assert np.all(z >= -1e-10 * scale)
     assert np.all(np.minimum(w / np.abs(w).max(), z / scale) <= 1e-10)  # one of them is 0
+
+
+def test_what_the_report_says_of_region_1_on_unloading(scene, result):
+    """The report's account of region 1's slip on unloading, each fact checked: the cone's
+    normal force at C within 5 % of B's, the bead's axial force down by more than 30 %,
+    the bore's up, and the bead sliding only the way it slid on loading."""
+    r1, r2, r3 = (scene.regions[n] for n in REGIONS)
+    B, C = _step_at(result, 0), _step_at(result, 1)
+    assert C.P[r3].sum() > 0.95 * B.P[r3].sum()
+    assert C.P[r1].sum() < 0.7 * B.P[r1].sum()
+    assert C.P[r2].sum() > B.P[r2].sum()
+    d = np.sign(_signs(result, 0, r1)[-1].sum())
+    unl = _signs(result, 1, r1)
+    assert np.any(unl == d) and not np.any(unl == -d)
+    why = {o.key: o for o in observations(result)}["region 1 sticks on unloading"].why
+    assert f"{B.P[r3].sum():.4g} N at B" in why and f"{C.P[r3].sum():.4g} N at C" in why

@@ -134,6 +134,9 @@ def observations(result: ValveResult) -> list[Observation]:
         if fwd.size else "see the status figure"))
 
     # 5. region 1 does not slip on unloading
+    def force(point, idx):  # a region's normal resultant (N)
+        return float(result.at(point).P[idx].sum())
+
     d1 = _loading_direction(result, r1)
     n1 = np.sum(unl[:, r1] != 0, axis=1)  # slipping nodes of region 1 per step
     first = next((s.load - s.increment for s, x in zip(unl_steps, n1, strict=True) if x), None)
@@ -146,9 +149,13 @@ def observations(result: ValveResult) -> list[Observation]:
         f"({'back' if np.any(unl[:, r1] == -d1) else 'the loading way'}): the first from a "
         f"lift of {first:.3g} mm, {n1.max()} at once below {most:.3g} mm",
         "holds" if first is None else "differs", "" if first is None else
-        "as the springs relax, the bead goes on sliding inward along the flank (the way it "
-        "slid on loading) while the cotter's bore closes onto the stem node by node "
-        "(region 2); the paper, with a geometry not in its text, reports no slip there"))
+        f"on unloading the cone's normal force hardly falls ({force('B', r3):.4g} N at B, "
+        f"{force('C', r3):.4g} N at C), so its radial squeeze on the cotter stays, while the "
+        f"axial force on the bead, and with it the friction the flank can carry, falls "
+        f"({force('B', r1):.4g} → {force('C', r1):.4g} N): the bead slides inward "
+        f"(region 1) and the bore closes onto the stem (region 2: {force('B', r2):.3g} → "
+        f"{force('C', r2):.3g} N); the paper, with a geometry not in its text, reports no "
+        "slip in region 1"))
 
     # 6. pressure and shear at C exceed B and D in region 2 and at region 3's ends
     def exceeds(name, sel):
