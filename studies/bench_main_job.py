@@ -50,6 +50,18 @@ def _wall(cmd: list[str]) -> float:
     return time.perf_counter() - t0
 
 
+def in_turn(cmds: dict[str, list[str]], repeat: int) -> dict[str, list[float]]:
+    """Each command's wall times over ``repeat`` rounds, the commands run in turn in each
+    round (after one warm-up run of each, for the file caches)."""
+    for cmd in cmds.values():
+        _wall(cmd)
+    times = {name: [] for name in cmds}
+    for _ in range(repeat):
+        for name, cmd in cmds.items():
+            times[name].append(_wall(cmd))
+    return times
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5, help="runs of each (default: 5)")
@@ -60,12 +72,7 @@ def main(argv=None) -> int:
             "floor": [sys.executable, "-c", FLOOR.replace("{OUT}", out)],
             "main job": [sys.executable, "-m", "lcpfric", "run", "layer", "--out", out],
         }
-        for cmd in cmds.values():  # warm the file caches once
-            _wall(cmd)
-        times = {name: [] for name in cmds}
-        for _ in range(args.repeat):
-            for name, cmd in cmds.items():
-                times[name].append(_wall(cmd))
+        times = in_turn(cmds, args.repeat)
     med = {name: statistics.median(t) for name, t in times.items()}
     base = med["baseline"]
     rows = [f"| {name} | {med[name]:.2f} | {min(t):.2f} … {max(t):.2f} | "

@@ -26,7 +26,7 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_main_job import BASELINE, _wall  # noqa: E402  (the same baseline and timer)
+from bench_main_job import BASELINE, in_turn  # noqa: E402  (the same baseline and timing)
 
 PARTS = """
 import json, time
@@ -58,12 +58,7 @@ def main(argv=None) -> int:
         cmds = {"baseline": [py, "-c", BASELINE],
                 "default run": [py, "-m", "lcpfric", "run", "valve"],
                 "with the report": [py, "-m", "lcpfric", "run", "valve", "--out", out]}
-        for cmd in cmds.values():  # warm the file caches once
-            _wall(cmd)
-        times = {name: [] for name in cmds}
-        for _ in range(args.repeat):
-            for name, cmd in cmds.items():
-                times[name].append(_wall(cmd))
+        times = in_turn(cmds, args.repeat)
     parts = [json.loads(subprocess.run([py, "-c", PARTS], check=True, capture_output=True,
                                        text=True).stdout) for _ in range(args.repeat)]
     med = {name: statistics.median(t) for name, t in times.items()}

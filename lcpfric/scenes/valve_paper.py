@@ -1,4 +1,6 @@
-"""The paper's statements on Example 2, each checked on a followed history.
+"""The paper's statements on Example 2, each checked on a followed history, and the checks
+of a run from first principles (:func:`check_lines`: the axial balance of the cotter and
+the retainer, the wedge at full lift; :func:`self_locking`).
 
 :func:`observations` returns one :class:`Observation` per statement of the paper (§4,
 Example 2): what the paper says, what this run shows (computed from its steps), and a
@@ -15,14 +17,16 @@ the lumped tractions (:meth:`ValveResult.tractions`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..layout import NodeStatus
-from .valve import PAPER, REGIONS, ValveResult
+from .valve import GEOMETRY, PAPER, REGIONS, ValveResult
 
-__all__ = ["Observation", "observations", "slip_signs", "VERDICTS"]
+__all__ = ["Observation", "observations", "slip_signs", "VERDICTS", "check_lines",
+           "self_locking", "SELF_LOCKING"]
 
 VERDICTS = ("holds", "in part", "differs")
 _SIGN = {NodeStatus.SLIP_PLUS: 1, NodeStatus.SLIP_MINUS: -1}
@@ -226,3 +230,54 @@ def observations(result: ValveResult) -> list[Observation]:
         "(the forces grow almost in proportion), while the paper's history and geometry "
         "are not in its text"))
     return out
+
+
+#: Why the QP backends cannot follow the paper's case (tests/test_scene_valve.py measures it).
+SELF_LOCKING = (
+    "The cone is self-locking here (μ > tan α). The QP backends solve each increment by a "
+    "fixed point on the normal forces, each QP with the friction bound μP of the last "
+    "iterate; on a wedge the retainer's axial balance N sin α + (bound) cos α = F makes the "
+    "next normal force depend on the last one with slope −μ cos α / sin α, larger than 1 in "
+    "magnitude exactly when μ > tan α, so that iteration cannot settle and the backend says "
+    "it failed. Lemke solves the LCP itself and is not affected; below self-locking "
+    "(μ = 0.1) the QP backends converge.")
+
+
+def self_locking(scene) -> bool:
+    """Whether the scene's cone is self-locking, μ > tan α."""
+    return scene.params["mu"] > math.tan(math.radians(GEOMETRY["cone_angle"]))
+
+
+def check_lines(result: ValveResult) -> list[str]:
+    """The report's checks from first principles: the axial balance of the cotter and the
+    retainer at every step, summed from the pair forces (ring totals), and the wedge at B."""
+    sc = result.scene
+    geo = dict(zip(REGIONS, sc.built.model.regions, strict=True))
+
+    def fz(step, name):  # axial force on the region's contactor
+        idx, g = sc.regions[name], geo[name]
+        return float(np.sum(-step.P[idx] * g.n[:, 1] + step.S_T[idx] * g.t[:, 1]))
+
+    worst = {"retainer": 0.0, "cotter": 0.0}
+    for st in result.path.steps:
+        F = sum(sc.springs(st.load).values())
+        worst["retainer"] = max(worst["retainer"], abs(fz(st, REGIONS[2]) + F) / F)
+        worst["cotter"] = max(worst["cotter"], abs(fz(st, REGIONS[0]) + fz(st, REGIONS[1])
+                                                    - fz(st, REGIONS[2])) / F)
+    B = result.at("B")
+    al, mu = math.radians(GEOMETRY["cone_angle"]), sc.params["mu"]
+    cone = [B.status[i] for i in sc.regions[REGIONS[2]] if B.status[i] is not NodeStatus.OPEN]
+    N = float(B.P[sc.regions[REGIONS[2]]].sum())
+    F = sum(sc.springs(B.load).values())
+    wedge = N * (math.sin(al) + mu * math.cos(al))
+    lines = [f"Axial balance at every step, summed from the pair forces (−P n + S_T t on the "
+             f"contactor, the opposite on the target) and the spring forces: the largest "
+             f"imbalance is {worst['retainer']:.1e} of the spring force on the retainer and "
+             f"{worst['cotter']:.1e} on the cotter."]
+    if len(set(cone)) == 1 and cone[0] is not NodeStatus.STICK:
+        lines.append(f"At B every closed node of the cone slips the same way, so the "
+                     f"retainer is a wedge: N (sin α + μ cos α) = {wedge:.6g} N against the "
+                     f"spring force {F:.6g} N (N = {N:.6g} N, the cone's normal force).")
+    lines.append("Mesh convergence and every backend: "
+                 "`studies/results/valve_convergence.md`.")
+    return ["## Checks", "", " ".join(lines), ""]
