@@ -1,7 +1,8 @@
 """Lemke's cost as a ratio to one dense LU of the same M, on friction LCPs of eq. (43).
 
-Run: ``python studies/bench_lemke.py [--repeat 5] [--sizes 100 400]``. Writes
-``studies/results/bench_lemke.md``.
+Run: ``python studies/bench_lemke.py [--repeat 5] [--sizes 100 400] [--out DIR]``: prints
+the table; with ``--out`` also writes ``DIR/bench_lemke.md`` (the committed one is in
+``studies/results``).
 
 Problems: a rigid parabolic punch pressed into an elastic half-plane (plane strain, closed-
 form surface compliances integrated over each node's strip: Johnson, *Contact Mechanics*,
@@ -29,7 +30,6 @@ import scipy.linalg as sla
 from lcpfric import ContactProblem, solve
 from lcpfric.threads import blas_limit
 
-HERE = Path(__file__).resolve().parent
 # The goal: the ratio to one LU that Siconos' C lexicographic Lemke takes on friction LCPs of
 # eq. (43), timed side by side with it (the same M and r, one BLAS thread) on another machine;
 # Siconos is not a dependency, so these are not re-measured here. n: (bound, as stated).
@@ -103,6 +103,9 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--sizes", type=int, nargs="*", default=[100, 400])
     ap.add_argument("--no-siconos", action="store_true")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="a directory to write the result file into (default: print only; "
+                         "the committed results are in studies/results)")
     args = ap.parse_args(argv)
     rows = []
     with blas_limit(1):  # the LU too (threadpoolctl): the goal's condition
@@ -127,8 +130,10 @@ def main(argv=None):
         )
     table = "\n".join(lines)
     print(table)
-    out = HERE / "results" / "bench_lemke.md"
-    out.parent.mkdir(exist_ok=True)
+    if args.out is None:
+        return rows
+    out = args.out / "bench_lemke.md"
+    out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(
         "# Lemke vs one dense LU (same run)\n\n"
         f"numpy {np.__version__}, scipy {scipy.__version__}, Python {platform.python_version()},"

@@ -1,7 +1,7 @@
 """The main job's wall time beyond Python, numpy and scipy, and the floor figures set.
 
-Run: ``python studies/bench_main_job.py [--repeat 5]``. Writes
-``studies/results/bench_main_job.md``.
+Run: ``python studies/bench_main_job.py [--repeat 5] [--out DIR]``: prints the table; with
+``--out`` also writes ``DIR/bench_main_job.md`` (the committed one is in ``studies/results``).
 
 Three commands, each a fresh interpreter, run in turn (A B C A B C …) so that a drifting
 machine moves them together; each reported as the median wall time of ``repeat`` runs:
@@ -28,7 +28,6 @@ import tempfile
 import time
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
 BASELINE = "import numpy, scipy.sparse, scipy.linalg, scipy.sparse.linalg"
 FLOOR = BASELINE + """
 import numpy as np
@@ -65,6 +64,9 @@ def in_turn(cmds: dict[str, list[str]], repeat: int) -> dict[str, list[float]]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5, help="runs of each (default: 5)")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="a directory to write the result file into (default: print only; "
+                         "the committed results are in studies/results)")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as out:
         cmds = {
@@ -86,8 +88,9 @@ def main(argv=None) -> int:
         *rows, "",
         "The floor is three minimal 1 × 3-panel matplotlib figures with nothing of the "
         "mechanics: what the figures of a report cost at the least on this machine.", ""])
-    (HERE / "results").mkdir(exist_ok=True)
-    (HERE / "results" / "bench_main_job.md").write_text(text, encoding="utf-8")
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "bench_main_job.md").write_text(text, encoding="utf-8")
     print(text)
     return 0
 

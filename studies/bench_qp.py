@@ -1,8 +1,9 @@
 """QP backends against Lemke: time and force error on random friction problems, k = 20 … 400.
 
-Run: ``python studies/bench_qp.py [--sizes 20 100 400] [--repeat 3]``. Writes
-``studies/results/bench_qp.csv`` (one row per problem, backend, setting and formulation) and
-``bench_qp.md``, and prints the table.
+Run: ``python studies/bench_qp.py [--sizes 20 100 400] [--repeat 3] [--out DIR]``: prints
+the table; with ``--out`` also writes ``DIR/bench_qp.csv`` (one row per problem, backend,
+setting and formulation) and ``DIR/bench_qp.md`` (the committed ones are in
+``studies/results``).
 
 Problems: :func:`lcpfric.testing.random_friction_problem` with μ = 0.3, held (m = 0) and with
 one rigid body (m = 1), given a tangential load pattern so that a second load step exists.
@@ -36,7 +37,6 @@ import lcpfric
 from lcpfric.backends.qp import ACCURACY
 from lcpfric.testing import random_friction_problem
 
-HERE = Path(__file__).resolve().parent
 FIELDS = ("B_nn", "B_nt", "B_tn", "B_tt", "mu", "beta", "F_n", "F_t", "A_n", "A_t", "HF")
 
 
@@ -129,22 +129,27 @@ def main(argv=None):
     ap.add_argument("--sizes", type=int, nargs="+", default=[20, 100, 400])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--backends", nargs="+", default=None)
+    ap.add_argument("--out", type=Path, default=None,
+                    help="a directory to write the result file into (default: print only; "
+                         "the committed results are in studies/results)")
     a = ap.parse_args(argv)
     backends = a.backends or [b for b in lcpfric.available_backends() if b != "lemke"]
     rows = run(a.sizes, a.repeat, backends)
-    res = HERE / "results"
-    res.mkdir(exist_ok=True)
+    md = (f"# QP backends vs Lemke\n\nμ = 0.3, seed 0, median of {a.repeat} (1 at k = 400). "
+          f"Python {platform.python_version()}, numpy {np.__version__}, "
+          f"{platform.processor() or platform.machine()}.\n\n" + markdown(rows) + "\n")
+    print(md)
+    if a.out is None:
+        return
+    res = a.out
+    res.mkdir(parents=True, exist_ok=True)
     name = "bench_qp" if a.backends is None else "bench_qp_" + "_".join(
         b.replace(":", "-") for b in a.backends)
     with open(res / f"{name}.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    md = (f"# QP backends vs Lemke\n\nμ = 0.3, seed 0, median of {a.repeat} (1 at k = 400). "
-          f"Python {platform.python_version()}, numpy {np.__version__}, "
-          f"{platform.processor() or platform.machine()}.\n\n" + markdown(rows) + "\n")
     (res / f"{name}.md").write_text(md)
-    print(md)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
 """Per-event cost of the sensitivity stepper against a cold Lemke solve of the same problem.
 
-Run: ``python studies/bench_stepper.py [--sizes 100 400] [--repeat 3] [--trial]``. Writes
-``studies/results/bench_stepper.md``.
+Run: ``python studies/bench_stepper.py [--sizes 100 400] [--repeat 3] [--trial] [--out DIR]``:
+prints the table; with ``--out`` also writes ``DIR/bench_stepper.md`` (the committed one is
+in ``studies/results``).
 
 Problem: :func:`lcpfric.springs.chain` (k nodes under a preload, then a full tangential cycle
 0 → 1 → −1 → 1, every node slipping in turn), n = 3k. The baseline is one cold Lemke solve of
@@ -29,7 +30,6 @@ import lcpfric
 from lcpfric import springs
 from lcpfric.problem import ContactState
 
-HERE = Path(__file__).resolve().parent
 CYCLE = [0.0, 1.0, -1.0, 1.0]
 
 
@@ -71,6 +71,9 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--trial", action="store_true",
                     help="also time the path with a trial solve at every step")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="a directory to write the result file into (default: print only; "
+                         "the committed results are in studies/results)")
     args = ap.parse_args(argv)
     rows = []
     for k in args.sizes:
@@ -87,8 +90,10 @@ def main(argv=None):
                      f"{r['path_cold_ms']:.1f} | {r['ratio_path']:.3f} |")
     table = "\n".join(lines)
     print(table)
-    out = HERE / "results" / "bench_stepper.md"
-    out.parent.mkdir(exist_ok=True)
+    if args.out is None:
+        return rows
+    out = args.out / "bench_stepper.md"
+    out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("# Sensitivity stepper: cost per step vs a cold solve (same run)\n\n"
                    f"numpy {np.__version__}, Python {platform.python_version()}, "
                    f"{platform.machine()}; `python studies/bench_stepper.py "

@@ -1,7 +1,8 @@
 """Example 2's default run: its wall time, beyond Python, numpy and scipy, and its parts.
 
-Run: ``python studies/bench_valve.py [--repeat 5] [--out FILE]`` (prints the table; writes
-it to ``FILE`` only when asked). The goal: the whole default run, FE included, under 2 s.
+Run: ``python studies/bench_valve.py [--repeat 5] [--out DIR]``: prints the table; with
+``--out`` also writes ``DIR/bench_valve.md`` (the committed one is in ``studies/results``).
+The goal: the whole default run, FE included, under 2 s.
 
 Commands, each a fresh interpreter, run in turn (A B C A B C …) so that a drifting machine
 moves them together, each reported as the median wall time of ``repeat`` runs:
@@ -50,8 +51,9 @@ print(json.dumps({"imports": t1 - t0, "FE build": t2 - t1, "history": t3 - t2,
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5, help="runs of each (default: 5)")
-    ap.add_argument("--out", default=None, help="write the table to this file (default: "
-                    "print only)")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="a directory to write the result file into (default: print only; "
+                         "the committed results are in studies/results)")
     args = ap.parse_args(argv)
     py = sys.executable
     with tempfile.TemporaryDirectory() as out:
@@ -78,8 +80,9 @@ def main(argv=None) -> int:
         f"The default run {verdict} the goal of 2 s ({med['default run']:.2f} s).", "",
         f"Its parts in one interpreter (medians, seconds; {parts[0]['steps']} steps):", "",
         "| part | seconds |", "|---|---|", *prow, ""])
-    if args.out:
-        Path(args.out).write_text(text, encoding="utf-8")
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "bench_valve.md").write_text(text, encoding="utf-8")
     print(text)
     return 0
 
