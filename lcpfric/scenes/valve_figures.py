@@ -111,7 +111,7 @@ def status_figure(result: ValveResult, out_dir: str) -> str:
         axis = _AXIS[0 if abs(geo.t[0][0]) > abs(geo.t[0][1]) else 1]
         ax[0, j].set_xlabel(f"{axis} (mm)")
         ax[0, j].set_ylim(t[-1], t[0])
-    ax[0, 0].set_ylabel("pseudo-time (one unit per segment; A closed, B full lift, …)")
+    ax[0, 0].set_ylabel("pseudo-time (one unit per segment)")
     fig.legend(handles=[Patch(fc="white", ec="k", label="open"),
                         Patch(fc="0.8", label="stick"),
                         Patch(fc="tab:red", label="contactor slides toward increasing r or z"),
@@ -134,7 +134,7 @@ def cycle_figure(result: ValveResult, out_dir: str) -> str:
     ax[0, 0].set_ylabel("dissipation per cycle (N·mm)")
     ax[0, 1].set_ylabel("wear indicator ∫ P |ds| per cycle (N·mm)")
     for a in ax[0]:
-        a.set_xlabel("cycle (1: A → B → C, 2: C → D → E, …)")
+        a.set_xlabel("cycle (1: installation and A → B → C; 2: C → D → E; …)")
         a.set_xticks(n)
     h, lab = ax[0, 0].get_legend_handles_labels()
     fig.legend(h, lab, loc="lower center", ncols=3, fontsize=8, frameon=False)
