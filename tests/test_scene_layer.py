@@ -421,3 +421,54 @@ def test_trial_solves_and_predicted_bases_agree_on_a_fine_mesh_with_low_friction
     assert len(fast.steps) == len(slow.steps) > 300
     assert [s.status for s in fast.steps] == [s.status for s in slow.steps]
     assert np.max(np.abs(fast.loads - slow.loads)) <= 1e-8  # exact breakpoints, both
+
+
+def test_a_history_that_opens_and_closes_goes_through_simultaneous_status_changes():
+    """λ₁ = 6 at refine 4 (153 nodes): the interface opens on loading (near λ = 4.5), closes
+    on unloading, opens at B and closes again on reloading. The stepper once stalled here on
+    unloading at λ = −1.93351, in steps of 7.6e-9: node 96 starts to slip and, through it,
+    the slip rate of node 82 turns, both at that one λ. With 42 nodes slipping the rate
+    problem is not enumerated, the predicted basis (96 slipping, 82 still slipping) has a
+    zero blocking value, and a trial solve at any smaller increment returned that same basis
+    (its infeasibility ``h·|x'|`` shrinks with ``h``). The event's pivot at zero increment
+    (segment._pivot_at_start) gives the basis on which the path goes on."""
+    sc = layer(refine=4, lambda1=6.0)
+    with time_limit(60):
+        path = lcpfric.follow(sc.problem, sc.history, first_increment=0.06, time_limit=30,
+                              on_failure="record")
+    assert path.complete, path.failure
+    assert not [s.index for s in path.steps if s.breakdown is not None]  # no jump reported
+    assert len(path.steps) < 500  # 353 (each status change a step, a few at once)
+    # both changes at λ = −1.93351 in one step, the second one named by no ratio test
+    (st,) = [s for s in path.steps if s.segment == 1 and abs(s.load + 1.9335092) < 1e-6]
+    S, P, M = NodeStatus.STICK, NodeStatus.SLIP_PLUS, NodeStatus.SLIP_MINUS
+    assert {(c.node, c.before, c.after) for c in st.event.changes} == {(82, P, S), (96, S, M)}
+    # open, closed, open, closed, open: runs of steps with and without open nodes
+    runs = []
+    for s in path.steps:
+        is_open = any(x is NodeStatus.OPEN for x in s.status)
+        if not runs or runs[-1][1] != is_open:
+            runs.append((s.segment, is_open))
+    assert runs == [(-1, False), (0, True), (1, False), (1, True), (2, False), (2, True)]
+    # at C the open nodes have a gap and the closed ones none
+    end = path.steps[-1]
+    gap = np.array([x is NodeStatus.OPEN for x in end.status])
+    assert np.all(end.D_n[gap] > 0) and np.all(end.D_n[~gap] <= 1e-9 * np.abs(end.D_n).max())
+
+
+@pytest.fixture(scope="module")
+def fine():
+    return layer(refine=8)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("lambda1", [0.5, 1.0, 2.0, 3.0, 4.0, 4.5, 5.0, 5.5, 6.0])
+def test_every_amplitude_completes_on_the_fine_mesh(fine, lambda1):
+    """Refine 8 (305 nodes): every λ₁ from 0.5 to 6 (measured 0.2–3.8 s each on 2 cores,
+    705 steps at λ₁ = 6). Each λ₁ ≥ 4 once stalled, as in the test above, where a slipping
+    node's slip rate turns at the λ of another node's status change (λ₁ = 4.5: at 2.79626
+    on reloading, the others on unloading)."""
+    path = lcpfric.follow(fine.problem, [0.0, lambda1, -lambda1, lambda1],
+                          first_increment=0.01 * lambda1, time_limit=30, on_failure="record")
+    assert path.complete, path.failure
+    assert not [s.index for s in path.steps if s.breakdown is not None]

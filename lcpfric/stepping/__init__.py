@@ -38,7 +38,11 @@ step
    increment. If a trial's basis does not, an event lies inside ``(0, Δλ*)`` and the
    directional basis of step 1 is used instead (or, when the rate problem was too large to
    enumerate, ``Δλ*`` is halved, and a trial that shrinks below ``min_increment`` is
-   reported as a jump);
+   reported as a jump). When the rate problem was not enumerated, a basis (predicted or a
+   trial's) that holds but whose blocking value is zero already (an event at ``Δλ = 0``)
+   is pivoted on that event and checked again, at most ``Tolerances.degenerate_pivots``
+   times (``segment._pivot_at_start``): several status changes at one λ, which no smaller
+   trial increment separates;
 4. takes ``dx/dλ = C⁻¹ g`` and the ratio test for the next event, capped at the segment
    end, and sets the state at the event to ``x₀ + Δλ dx/dλ``, certified by its residuals
    (a warm-started backend solve replaces it if it does not pass).

@@ -4,6 +4,7 @@ the fixed-increment strategy."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,13 +49,17 @@ class Origin:
 class Start:
     """A basis that holds at the state and stays feasible for a positive increment: its
     basic values ``x0``, their rates ``dx``, the signed ones (``mask``) and the ratio
-    test's next event ``(h_event, index)``."""
+    test's next event ``(h_event, index)``; ``basis`` is the basis itself (the one tried,
+    or the one its degenerate pivots reached, :func:`_pivot_at_start`) and ``pivots`` how
+    many such pivots that took."""
 
     x0: np.ndarray
     dx: np.ndarray
     mask: np.ndarray
     h_event: float
     index: int | None
+    basis: np.ndarray
+    pivots: int = 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,14 +85,25 @@ class _Stop(Exception):
         self.event = event
 
 
-def _start_on(run: Run, o: Origin, basis, factor=None) -> Start | None:
+def _start_on(run: Run, o: Origin, basis, factor=None, *, pivot: bool = False
+              ) -> Start | None:
     """The :class:`Start` of ``basis`` when it holds at the state and stays feasible for a
     positive increment; None otherwise. Raises SingularBasis.
 
     The state solves the increment LCP at zero increment (``z0 = M w0 + r0``, to its
     certificate), so a basis holds there exactly when every non-basic member is zero in the
     state (:meth:`Tolerances.start_zero` of the problem's scales: the state is only as exact
-    as the solve that made it); its basic values ``x₀ = C⁻¹r₀`` are then the state's own."""
+    as the solve that made it); its basic values ``x₀ = C⁻¹r₀`` are then the state's own.
+
+    ``pivot``: when the basis holds but its blocking value is zero already (an event at the
+    very start of the step), make that event's pivot and try again
+    (:func:`_pivot_at_start`); the Start is then the basis reached."""
+    return _start_from(run, o, basis, factor, set() if pivot else None)
+
+
+def _start_from(run: Run, o: Origin, basis, factor, seen: set | None) -> Start | None:
+    """:func:`_start_on`; ``seen``: the bases its degenerate pivots visited (None: no
+    pivots)."""
     tl = run.settings.tolerances
     lcp0 = o.lcp
     x0 = np.where(basis, o.w, o.z)
@@ -107,8 +123,42 @@ def _start_on(run: Run, o: Origin, basis, factor=None) -> Start | None:
                             or h_ev <= tl.blocking * o.length):
         # the blocking value is zero already (to the rate problem's tolerance: what is left
         # is round-off): feasible at zero but not beyond, the wrong directional basis
-        return None
-    return Start(x0, dx, mask, h_ev, idx)
+        if seen is None:
+            return None
+        return _pivot_at_start(run, o, basis, idx, seen)
+    return Start(x0, dx, mask, h_ev, idx, np.asarray(basis, bool))
+
+
+def _pivot_at_start(run: Run, o: Origin, basis, idx: int, seen: set) -> Start | None:
+    """The Start reached from ``basis`` by degenerate pivots: its blocking value ``idx`` is
+    zero at the state and decreasing, so the event it names happens at a zero increment;
+    the pivot :func:`_after_event` gives is made (the value leaves the basis at zero, the
+    state does not change) and the basis it leads to is checked in turn, and so on for
+    every event found at the start (the least index first, as the ratio test breaks ties),
+    at most :attr:`Tolerances.degenerate_pivots` bases beyond the first, none twice; None
+    when none of them holds.
+
+    This is what resolves a degenerate point (several status changes at one λ, e.g. a node
+    that starts to slip and, through it, a slipping neighbour whose slip rate turns) when
+    the rate problem is too large to enumerate (:attr:`Tolerances.max_combinations`): a
+    trial solve cannot, since on the wrong directional basis the infeasibility after an
+    increment ``h`` is ``h·|x'|``, which a certified solve at a smaller ``h`` accepts all
+    the more (the backend, warm-started, returns the same basis at every halving)."""
+    lay = o.lcp.layout
+    limit = run.settings.tolerances.degenerate_pivots
+    seen.add(np.packbits(basis).tobytes())
+    for nxt in _after_event(lay, basis, idx):
+        key = np.packbits(nxt).tobytes()
+        if key in seen or len(seen) > limit:
+            continue
+        try:
+            st = _start_from(run, o, nxt, run.factor_for(o.lcp, nxt), seen)
+        except SingularBasis:
+            seen.add(key)
+            continue
+        if st is not None:
+            return dataclasses.replace(st, pivots=st.pivots + 1)
+    return None
 
 
 def _rate_breakdown(o: Origin, atol) -> Event | None:
@@ -166,18 +216,21 @@ def _at_reversal(lay: Layout, basis) -> list[np.ndarray]:
 
 def _predicted(run: Run, o: Origin, guesses) -> Found | None:
     """The first guess that holds (:func:`_start_on`), the unique rate-problem solution
-    last; None if none does."""
-    cands = [(b, BasisSource.PIVOT) for b in guesses]
+    last; when the rate problem was not enumerated, then the guesses again with their
+    degenerate pivots (:func:`_pivot_at_start`); None if none does."""
+    cands = [(b, BasisSource.PIVOT, False) for b in guesses]
     if o.rate is not None and len(o.rate) == 1 and o.rate[0].dx is not None:
-        cands.append((o.rate[0].basis, BasisSource.RATE_PROBLEM))
-    for basis, source in cands:
+        cands.append((o.rate[0].basis, BasisSource.RATE_PROBLEM, False))
+    if o.rate is None:
+        cands += [(b, BasisSource.PIVOT, True) for b in guesses]
+    for basis, source, pivot in cands:
         try:
             F = run.factor_for(o.lcp, basis)
-            start = _start_on(run, o, basis, factor=F)
+            start = _start_on(run, o, basis, factor=F, pivot=pivot)
         except SingularBasis:
             continue
         if start is not None:
-            return Found(basis, start, source, factor=F)
+            return Found(start.basis, start, source, factor=F)
     return None
 
 
@@ -221,13 +274,15 @@ def _trial(run: Run, o: Origin, h_try: float) -> Found:
             np.array_equal(sol.factor.basis, basis) else None
         trial = dict(h_trial=h_try, solution=sol, lcp=lcp_t)
         try:
-            start = _start_on(run, o, basis, factor=own or run.factor_for(o.lcp, basis))
+            start = _start_on(run, o, basis, factor=own or run.factor_for(o.lcp, basis),
+                              pivot=o.rate is None)
         except SingularBasis as exc:
             start, singular = None, exc
         else:
             singular = None
         if start is not None:
-            return Found(basis, start, BasisSource.TRIAL_SOLVE, breakdown=breakdown, **trial)
+            return Found(start.basis, start, BasisSource.TRIAL_SOLVE, breakdown=breakdown,
+                         **trial)
         if o.rate:  # the directional basis of the rate problem
             b0 = o.rate[0].basis
             try:

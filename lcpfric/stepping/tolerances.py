@@ -61,6 +61,14 @@ class Tolerances:
     distinct: float = 1e3
     #: The rate problem is not enumerated beyond this many status combinations.
     max_combinations: int = 256
+    #: At most this many bases are reached by degenerate pivots from one candidate basis whose
+    #: blocking value is zero already (events at the very start of a step, resolved one pivot
+    #: at a time when the rate problem is not enumerated:
+    #: ``segment._pivot_at_start``). A bound on the work, not on accuracy: each pivot is one
+    #: status change at the same λ (a node may change twice on the way), so this is room for
+    #: that many; past it the next candidate basis is tried. Example 1 takes up to 13 from
+    #: the guess at a reversal at 305 contact nodes, 27 at 609.
+    degenerate_pivots: int = 64
     #: The first trial step across a jump, relative to the segment (at least
     #: ``min_increment``).
     jump_step: float = 1e-6
