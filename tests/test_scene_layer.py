@@ -472,3 +472,22 @@ def test_every_amplitude_completes_on_the_fine_mesh(fine, lambda1):
                           first_increment=0.01 * lambda1, time_limit=30, on_failure="record")
     assert path.complete, path.failure
     assert not [s.index for s in path.steps if s.breakdown is not None]
+
+
+def test_a_stepper_that_cannot_resolve_a_degenerate_point_says_so(monkeypatch):
+    """Without the degenerate pivots (segment._pivot_at_start) the history above creeps in
+    steps of the smallest increment, each changing nothing (it once ran for more than 8
+    minutes); the path must end instead with a failure that names the point, after
+    Tolerances.stalled_jumps such steps."""
+    from lcpfric.stepping import segment
+
+    monkeypatch.setattr(segment, "_pivot_at_start", lambda *a, **k: None)
+    sc = layer(refine=4, lambda1=6.0)
+    with time_limit(120):
+        path = lcpfric.follow(sc.problem, sc.history, first_increment=0.06, time_limit=90,
+                              on_failure="record")
+    assert path.failure is not None and "no progress" in path.failure.message
+    assert "λ = -1.9335" in path.failure.message  # the point where it stalled (above)
+    tl = lcpfric.stepping.Tolerances()
+    tail = path.steps[-tl.stalled_jumps:]
+    assert all(s.status == tail[0].status for s in tail)

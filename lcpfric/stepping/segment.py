@@ -12,11 +12,11 @@ import numpy as np
 from ..errors import InputError
 from ..layout import Layout, NodeStatus
 from ..problem import ContactState
-from ..solution import Solution
+from ..solution import Solution, Status
 from .basis import BasisFactor, SingularBasis
-from .path import BasisSource, Event, EventKind
+from .path import BasisSource, Event, EventKind, Failure
 from .rate import RateSolution, active_set, rate_solutions, zero_tolerance
-from .run import OnBreakdown, Run
+from .run import Failed, OnBreakdown, Run
 from .sensitivity import basic_values, canonical_point, node_status, ratio_test, step_status
 
 __all__ = ["sensitivity_segment", "fixed_segment"]
@@ -338,6 +338,7 @@ def sensitivity_segment(run: Run, state: ContactState, seg: int, a: float, b: fl
     lam, h_prev, length = a, h0, abs(b - a)
     guesses = _at_reversal(lay, run.basis) if s.predict else []
     span = max(abs(a), abs(b), length)  # λ's own scale in this segment
+    stalled = 0  # shrunk-trial jumps in a row that changed no status
     try:
         while abs(b - lam) > tl.end * span:
             h_rem = abs(b - lam)
@@ -376,11 +377,21 @@ def sensitivity_segment(run: Run, state: ContactState, seg: int, a: float, b: fl
                 breakdown = found.breakdown or breakdown
             if found.start is None:  # a jump found by the shrinking trial: take its solution
                 lam1 = lam + sign * found.h_trial
+                before = run.steps[-1].status if run.steps else None
                 state = _take_solution(run, o, seg, lam1, found.h_trial, False,
                                        found.solution, found.lcp, found.basis, breakdown,
                                        found.source, rate)
+                stalled = stalled + 1 if run.steps[-1].status == before else 0
+                if stalled > tl.stalled_jumps:
+                    raise Failed(Failure(
+                        len(run.steps), lam1, f"no progress: {stalled} steps in a row of "
+                        f"Δλ = {found.h_trial:.3g} found no basis valid at their start and "
+                        f"changed no status, from λ = {lam1 - sign * stalled * found.h_trial:.12g}"
+                        " (a degenerate point the stepper cannot resolve; "
+                        "Tolerances.stalled_jumps)", status=Status.NOT_CONVERGED))
                 lam, guesses = lam1, []
                 continue
+            stalled = 0
             st, basis = found.start, found.basis
             h = min(st.h_event, h_rem)
             end = h >= h_rem * (1 - tl.reach)

@@ -72,6 +72,12 @@ class Tolerances:
     #: The first trial step across a jump, relative to the segment (at least
     #: ``min_increment``).
     jump_step: float = 1e-6
+    #: A path that takes more than this many steps in a row of the smallest increment
+    #: (``min_increment``), each a jump found by the shrinking trial with no status change,
+    #: makes no progress: it ends with a failure naming the point, instead of creeping on
+    #: (2e8 such steps would cross Example 1's segment). A genuine jump changes a status in
+    #: its first step; 8 leaves room for round-off-level near-ties.
+    stalled_jumps: int = 8
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
