@@ -98,9 +98,9 @@ POINTS = ("A", "B", "C", "D", "E", "F", "G", "H")
 #: took on loading (A → B), unloading (B → C) and reloading (C → D).
 PAPER = dict(nodes=(10, 14, 23), quads=(105, 133, 86), increments=(6, 15, 24))
 
-# rows (z, mm) and column fractions of the default grid (module docstring)
-_ROWS = ((0.0, 1.0, 2), (1.0, 4.6, 11), (4.6, 5.0, 1), (5.0, 5.6, 2), (5.6, 6.2, 2),
-         (6.2, 7.6, 6), (7.6, 8.2, 2), (8.2, 9.5, 2))
+# elements per row band of the default grid, the bands between the heights of GEOMETRY
+# from the cotter's lower end up (module docstring), and the column fractions
+_ROW_COUNTS = (2, 11, 1, 2, 2, 6, 2, 2)
 _CORE = (0.0, 0.35, 0.6, 0.8, 1.0)  # the stem's core column, finer toward its surface
 _COLS = (_CORE, 1, 9, 1, 3, 2, 2, 3, 1)
 
@@ -140,9 +140,15 @@ def _grid(g: dict, refine: int):
     fr = [fem.split(np.linspace(0, 1, c + 1) if isinstance(c, int) else c, refine)
           for c in _COLS]
     z0, z1 = g["stem"]
+    levels = sorted({g["cotter"][0], g["retainer"][0], g["groove"][0], g["bead"][0],
+                     g["flange"][0], g["groove"][1], g["retainer"][1], g["cotter"][1], z1})
+    if len(levels) != len(_ROW_COUNTS) + 1 or g["bead"][1] != g["groove"][1]:
+        raise InputError("GEOMETRY: the grid needs nine distinct heights and the bead's top "
+                         "on the groove's upper flank")
     below = -fem.graded(-z0, 0.5 * 1.3, 1.3)[::-1]  # from the cotter's spacing down to a
-    rows = np.concatenate([below[:-1]] + [np.linspace(a, b, n + 1)[:-1] for a, b, n in _ROWS]
-                          + [[z1]])
+    rows = np.concatenate([below[:-1]] + [np.linspace(a, b, n + 1)[:-1] for a, b, n in
+                                          zip(levels[:-1], levels[1:], _ROW_COUNTS,
+                                              strict=True)] + [[z1]])
     return lines, fr, fem.split(rows, refine)
 
 
