@@ -127,8 +127,9 @@ def test_wedge_at_full_lift(scene, result):
 
 def test_installation_in_one_step_equals_the_stepped_installation(scene, result):
     """With zero gaps and unstressed bodies the installed forces are reached in one solve
-    (the LCP is positively homogeneous); following them from zero with the stepper instead
-    finds no status change and the same state."""
+    (the LCP is positively homogeneous); the stepper, from a thousandth of them (at zero
+    every node is degenerate, P = 0 and no gap) to the whole, finds no status change and
+    the same state."""
     p = scene.problem
     k, m = p.k, p.m
     zero = p.with_loads(F_n=np.zeros(k), F_t=np.zeros(k), HF=np.zeros(m),
