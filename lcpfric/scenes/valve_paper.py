@@ -279,5 +279,7 @@ def check_lines(result: ValveResult) -> list[str]:
                      f"retainer is a wedge: N (sin α + μ cos α) = {wedge:.6g} N against the "
                      f"spring force {F:.6g} N (N = {N:.6g} N, the cone's normal force).")
     lines.append("Mesh convergence and every backend: "
-                 "`studies/results/valve_convergence.md`.")
+                 "`studies/results/valve_convergence.md`; every backend's events against "
+                 "Lemke's on this and the other histories: "
+                 "`studies/results/history_agreement.md`.")
     return ["## Checks", "", " ".join(lines), ""]
