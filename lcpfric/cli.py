@@ -99,7 +99,8 @@ def _study(args) -> int:
     out = args.out or files[args.name].parent / "results"
     res = run_study(st, out, executor=args.executor, workers=args.workers,
                     scheduler=args.scheduler, time_limit=args.time_limit,
-                    rerun_failed=args.rerun_failed, fresh=args.fresh)
+                    rerun_failed=args.rerun_failed, fresh=args.fresh,
+                    report_only=args.report)
     print(f"study {st.name}: {res.ran} cases run, {res.skipped} done before or left out, "
           f"{len(res.failed)} failed; table {res.csv}; report {res.report}")
     return 0
@@ -185,6 +186,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="run again the cases recorded as failed (default: off)")
     t.add_argument("--fresh", action="store_true",
                    help="start over; the old journal is kept beside (default: off)")
+    t.add_argument("--report", action="store_true",
+                   help="run no case: rebuild the table and the report (and its figures) "
+                        "from the journal alone (default: off)")
     return p
 
 

@@ -176,7 +176,8 @@ def _default_report(study: Study, df) -> str:
 def run_study(study: Study, out, *, executor: str = "serial", workers: int | None = None,
               scheduler: str | None = None, time_limit: float | None = None,
               rerun_failed: bool = False, only: Callable[[dict], bool] | None = None,
-              fresh: bool = False, progress: Callable[[str], None] | None = None) -> StudyResult:
+              fresh: bool = False, progress: Callable[[str], None] | None = None,
+              report_only: bool = False) -> StudyResult:
     """Run the cases of ``study`` not yet in ``out`` and write its table and report.
 
     Parameters
@@ -200,6 +201,9 @@ def run_study(study: Study, out, *, executor: str = "serial", workers: int | Non
         Start over: the old journal is kept as ``<name>.jsonl.old`` and every case is run.
     progress : callable, optional
         Called with one line per finished case (default: print to stderr).
+    report_only : bool
+        Run no case: the table and the report from the journal alone (the cases not on
+        record are counted as skipped).
     """
     if executor not in EXECUTORS:
         raise InputError(f"executor: expected one of {EXECUTORS}, got {executor!r}")
@@ -209,6 +213,8 @@ def run_study(study: Study, out, *, executor: str = "serial", workers: int | Non
         raise InputError("scheduler: only with executor='dask'")
     if time_limit is not None and not time_limit > 0:
         raise InputError(f"time_limit: must be > 0 seconds, got {time_limit}")
+    if report_only and (fresh or rerun_failed):
+        raise InputError("report_only: not with fresh or rerun_failed (it runs no case)")
     if time_limit is not None and executor == "dask":
         raise InputError("time_limit: not with executor='dask' (its workers run cases in "
                          "threads, where no alarm signal reaches them)")
@@ -228,7 +234,10 @@ def run_study(study: Study, out, *, executor: str = "serial", workers: int | Non
         old = [r for r in old if r["case"] not in failed_ids]
         _rewrite(journal, old)
     done = {r["case"] for r in old}
-    todo = [c for c in cases if case_id(c) not in done and (only is None or only(c))]
+    todo = [] if report_only else [c for c in cases if case_id(c) not in done
+                                   and (only is None or only(c))]
+    if report_only and not old:
+        raise InputError(f"report_only: no journal of study {study.name!r} in {out}")
     skipped = len(cases) - len(todo)
     say(f"study {study.name}: {len(todo)} cases to run, {skipped} done or left out")
     ran, failures = 0, []

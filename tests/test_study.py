@@ -97,6 +97,20 @@ def test_rerun_failed_and_fresh(tmp_path):
     assert third.ran == 5 and (tmp_path / "fl.jsonl.old").exists()
 
 
+def test_report_only_runs_no_case_and_rebuilds_the_report(tmp_path):
+    run_study(Study("ro", CASES[:3], square), tmp_path, progress=lambda s: None)
+    (tmp_path / "ro.md").unlink()
+    res = run_study(Study("ro", CASES, square), tmp_path, report_only=True,
+                    progress=lambda s: None)
+    assert res.ran == 0 and res.skipped == 5  # two cases not on record: not run
+    assert sorted(set(res.table.x)) == [1, 2, 3]
+    assert "3 cases ok, 0 failed" in res.report.read_text()
+    with pytest.raises(InputError, match="no journal"):
+        run_study(Study("none", CASES, square), tmp_path, report_only=True)
+    with pytest.raises(InputError, match="report_only"):
+        run_study(Study("ro", CASES, square), tmp_path, report_only=True, fresh=True)
+
+
 def test_time_limit_records_the_case_as_failed(tmp_path):
     res = run_study(Study("t", CASES[:3], sleeps), tmp_path, time_limit=1,
                     progress=lambda s: None)
@@ -146,6 +160,9 @@ def test_command_line(tmp_path, capsys):
     assert cli(["study", "twice", "--dir", str(tmp_path), "--out", str(tmp_path / "o")]) == 0
     assert "4 cases run" in capsys.readouterr().out
     assert (tmp_path / "o" / "twice.csv").exists()
+    assert cli(["study", "twice", "--dir", str(tmp_path), "--out", str(tmp_path / "o"),
+                "--report"]) == 0
+    assert "0 cases run" in capsys.readouterr().out
     assert cli(["study", "nope", "--dir", str(tmp_path)]) == 2
     assert "not found" in capsys.readouterr().err
     assert cli(["study", "twice", "--dir", str(tmp_path), "--workers", "0"]) == 2
