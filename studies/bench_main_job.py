@@ -61,6 +61,15 @@ def in_turn(cmds: dict[str, list[str]], repeat: int) -> dict[str, list[float]]:
     return times
 
 
+def report(text: str, out: Path | None, name: str) -> int:
+    """Print ``text``; write it to ``out/name`` too when ``out`` is given (``--out``)."""
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / name).write_text(text, encoding="utf-8")
+    print(text)
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5, help="runs of each (default: 5)")
@@ -88,11 +97,7 @@ def main(argv=None) -> int:
         *rows, "",
         "The floor is three minimal 1 × 3-panel matplotlib figures with nothing of the "
         "mechanics: what the figures of a report cost at the least on this machine.", ""])
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "bench_main_job.md").write_text(text, encoding="utf-8")
-    print(text)
-    return 0
+    return report(text, args.out, "bench_main_job.md")
 
 
 if __name__ == "__main__":

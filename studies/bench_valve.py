@@ -27,7 +27,7 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_main_job import BASELINE, in_turn  # noqa: E402  (the same baseline and timing)
+from bench_main_job import BASELINE, in_turn, report  # noqa: E402  (the same baseline, timing, output)
 
 PARTS = """
 import json, time
@@ -80,11 +80,7 @@ def main(argv=None) -> int:
         f"The default run {verdict} the goal of 2 s ({med['default run']:.2f} s).", "",
         f"Its parts in one interpreter (medians, seconds; {parts[0]['steps']} steps):", "",
         "| part | seconds |", "|---|---|", *prow, ""])
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "bench_valve.md").write_text(text, encoding="utf-8")
-    print(text)
-    return 0
+    return report(text, args.out, "bench_valve.md")
 
 
 if __name__ == "__main__":
