@@ -1,0 +1,45 @@
+"""The stepping study (studies/stepping.py) on the two-node spring history: the sensitivity
+path against itself has event error 0 and final-state error 0 (known independently: the
+same deterministic path twice), and fixed increments (N = 10) locate every event within one
+increment, amplitude · (segment length) / 10."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("pandas")
+
+STUDIES = Path(__file__).resolve().parent.parent / "studies"
+
+
+@pytest.fixture(scope="module")
+def study():
+    spec = importlib.util.spec_from_file_location("lcpfric_test_stepping",
+                                                  STUDIES / "stepping.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_sensitivity_against_itself(study):
+    row = study.run_case(dict(history="two nodes", strategy="sensitivity", increments=0))
+    assert row["error_text"] == ""
+    assert row["ref_events"] == row["matched"] > 0 and row["missed"] == 0
+    assert row["max_event_err"] == 0.0
+    assert row["final_err"] == 0.0 and row["peak_err"] == 0.0
+
+
+def test_fixed_ten_within_one_increment(study):
+    row = study.run_case(dict(history="two nodes", strategy="fixed", increments=10))
+    assert row["error_text"] == ""
+    assert row["missed"] == 0 and row["matched"] == row["ref_events"] > 0
+    # two_nodes over 0 → 1 → −1 → 1: amplitude 1, longest segment 2 (in units of λ)
+    assert row["amplitude"] == 1.0 and row["max_segment"] == 2.0
+    bound = row["amplitude"] * row["max_segment"] / 10
+    assert 0.0 < row["max_event_err"] <= bound * (1 + 1e-12)
+    assert row["steps"] == 1 + 3 * 10
