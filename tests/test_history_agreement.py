@@ -5,11 +5,11 @@ builds from a small table."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
+
+from lcpfric.study import load_study
 
 pd = pytest.importorskip("pandas")
 
@@ -18,29 +18,24 @@ STUDIES = Path(__file__).resolve().parent.parent / "studies"
 
 @pytest.fixture(scope="module")
 def study():
-    spec = importlib.util.spec_from_file_location("lcpfric_test_history_agreement",
-                                                  STUDIES / "history_agreement.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+    return load_study("history_agreement", str(STUDIES))  # as the command line loads it
 
 
 def test_lemke_against_itself(study):
-    row = study.run_case(dict(history="two nodes", backend="lemke", check=True))
+    row = study.run(dict(history="two nodes", backend="lemke", check=True))
     assert row["outcome"] == "same events"
     assert row["events"] == row["ref_events"] > 0
     assert row["missed"] == row["spurious"] == 0
     assert row["max_dlambda"] == 0.0 and row["max_dlambda_rel"] == 0.0
     assert row["steps_differing"] == 0
     assert row["time_ratio"] > 0
-    ref = study.run_case(dict(history="two nodes", backend="lemke"))
+    ref = study.run(dict(history="two nodes", backend="lemke"))
     assert ref["outcome"] == "reference"
 
 
 def test_qp_fails_on_the_self_locking_valve(study):
     pytest.importorskip("osqp")
-    row = study.run_case(dict(history="Example 2, μ 0.3", backend="osqp"))
+    row = study.run(dict(history="Example 2, μ 0.3", backend="osqp"))
     assert row["outcome"].startswith("failed: step 0,"), row["outcome"]
     assert row["ref_events"] > 0
 

@@ -5,11 +5,11 @@ increment, amplitude · (segment length) / 10."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
+
+from lcpfric.study import load_study
 
 pytest.importorskip("pandas")
 
@@ -18,16 +18,11 @@ STUDIES = Path(__file__).resolve().parent.parent / "studies"
 
 @pytest.fixture(scope="module")
 def study():
-    spec = importlib.util.spec_from_file_location("lcpfric_test_stepping",
-                                                  STUDIES / "stepping.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+    return load_study("stepping", str(STUDIES))  # as the command line loads it
 
 
 def test_sensitivity_against_itself(study):
-    row = study.run_case(dict(history="two nodes", strategy="sensitivity", increments=0))
+    row = study.run(dict(history="two nodes", strategy="sensitivity", increments=0))
     assert row["error_text"] == ""
     assert row["ref_events"] == row["matched"] > 0 and row["missed"] == 0
     assert row["max_event_err"] == 0.0
@@ -35,7 +30,7 @@ def test_sensitivity_against_itself(study):
 
 
 def test_fixed_ten_within_one_increment(study):
-    row = study.run_case(dict(history="two nodes", strategy="fixed", increments=10))
+    row = study.run(dict(history="two nodes", strategy="fixed", increments=10))
     assert row["error_text"] == ""
     assert row["missed"] == 0 and row["matched"] == row["ref_events"] > 0
     # two_nodes over 0 → 1 → −1 → 1: amplitude 1, longest segment 2 (in units of λ)
