@@ -21,11 +21,11 @@ from __future__ import annotations
 import argparse
 import platform
 import time
-from pathlib import Path
 
 import numpy as np
 import scipy
 import scipy.linalg as sla
+from benchtools import out_option
 
 from lcpfric import ContactProblem, solve
 from lcpfric.threads import blas_limit
@@ -103,9 +103,7 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--sizes", type=int, nargs="*", default=[100, 400])
     ap.add_argument("--no-siconos", action="store_true")
-    ap.add_argument("--out", type=Path, default=None,
-                    help="a directory to write the result file into (default: print only; "
-                         "the committed results are in studies/results)")
+    out_option(ap)
     args = ap.parse_args(argv)
     rows = []
     with blas_limit(1):  # the LU too (threadpoolctl): the goal's condition

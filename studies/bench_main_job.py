@@ -22,13 +22,11 @@ from __future__ import annotations
 import argparse
 import platform
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
-from pathlib import Path
 
-BASELINE = "import numpy, scipy.sparse, scipy.linalg, scipy.sparse.linalg"
+from benchtools import BASELINE, in_turn, out_option, report
+
 FLOOR = BASELINE + """
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -43,39 +41,10 @@ for k in range(3):
 """
 
 
-def _wall(cmd: list[str]) -> float:
-    t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - t0
-
-
-def in_turn(cmds: dict[str, list[str]], repeat: int) -> dict[str, list[float]]:
-    """Each command's wall times over ``repeat`` rounds, the commands run in turn in each
-    round (after one warm-up run of each, for the file caches)."""
-    for cmd in cmds.values():
-        _wall(cmd)
-    times = {name: [] for name in cmds}
-    for _ in range(repeat):
-        for name, cmd in cmds.items():
-            times[name].append(_wall(cmd))
-    return times
-
-
-def report(text: str, out: Path | None, name: str) -> int:
-    """Print ``text``; write it to ``out/name`` too when ``out`` is given (``--out``)."""
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        (out / name).write_text(text, encoding="utf-8")
-    print(text)
-    return 0
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5, help="runs of each (default: 5)")
-    ap.add_argument("--out", type=Path, default=None,
-                    help="a directory to write the result file into (default: print only; "
-                         "the committed results are in studies/results)")
+    out_option(ap)
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as out:
         cmds = {

@@ -29,9 +29,9 @@ import argparse
 import csv
 import platform
 import time
-from pathlib import Path
 
 import numpy as np
+from benchtools import out_option
 
 import lcpfric
 from lcpfric.backends.qp import ACCURACY
@@ -129,9 +129,7 @@ def main(argv=None):
     ap.add_argument("--sizes", type=int, nargs="+", default=[20, 100, 400])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--backends", nargs="+", default=None)
-    ap.add_argument("--out", type=Path, default=None,
-                    help="a directory to write the result file into (default: print only; "
-                         "the committed results are in studies/results)")
+    out_option(ap)
     a = ap.parse_args(argv)
     backends = a.backends or [b for b in lcpfric.available_backends() if b != "lemke"]
     rows = run(a.sizes, a.repeat, backends)

@@ -22,9 +22,9 @@ import argparse
 import platform
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
+from benchtools import out_option
 
 import lcpfric
 from lcpfric import springs
@@ -71,9 +71,7 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--trial", action="store_true",
                     help="also time the path with a trial solve at every step")
-    ap.add_argument("--out", type=Path, default=None,
-                    help="a directory to write the result file into (default: print only; "
-                         "the committed results are in studies/results)")
+    out_option(ap)
     args = ap.parse_args(argv)
     rows = []
     for k in args.sizes:

@@ -24,10 +24,8 @@ import statistics
 import subprocess
 import sys
 import tempfile
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_main_job import BASELINE, in_turn, report  # noqa: E402  (the same baseline, timing, output)
+from benchtools import BASELINE, in_turn, out_option, report
 
 PARTS = """
 import json, time
@@ -51,9 +49,7 @@ print(json.dumps({"imports": t1 - t0, "FE build": t2 - t1, "history": t3 - t2,
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5, help="runs of each (default: 5)")
-    ap.add_argument("--out", type=Path, default=None,
-                    help="a directory to write the result file into (default: print only; "
-                         "the committed results are in studies/results)")
+    out_option(ap)
     args = ap.parse_args(argv)
     py = sys.executable
     with tempfile.TemporaryDirectory() as out:

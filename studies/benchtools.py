@@ -1,0 +1,47 @@
+"""What the benchmark scripts share: the ``--out`` option and its writing, and timing fresh
+interpreters in turn. Imported by the scripts beside it (their directory is on the path when
+one runs as ``python studies/NAME.py``)."""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import time
+from pathlib import Path
+
+#: The baseline the command-line benchmarks are measured beyond: Python, numpy and scipy.
+BASELINE = "import numpy, scipy.sparse, scipy.linalg, scipy.sparse.linalg"
+
+
+def out_option(ap: argparse.ArgumentParser) -> None:
+    """``--out DIR``: where to write the result file (default: print only)."""
+    ap.add_argument("--out", type=Path, default=None,
+                    help="a directory to write the result file into (default: print only; "
+                         "the committed results are in studies/results)")
+
+
+def _wall(cmd: list[str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
+def in_turn(cmds: dict[str, list[str]], repeat: int) -> dict[str, list[float]]:
+    """Each command's wall times over ``repeat`` rounds, the commands run in turn in each
+    round (after one warm-up run of each, for the file caches)."""
+    for cmd in cmds.values():
+        _wall(cmd)
+    times = {name: [] for name in cmds}
+    for _ in range(repeat):
+        for name, cmd in cmds.items():
+            times[name].append(_wall(cmd))
+    return times
+
+
+def report(text: str, out: Path | None, name: str) -> int:
+    """Print ``text``; write it to ``out/name`` too when ``out`` is given (``--out``)."""
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / name).write_text(text, encoding="utf-8")
+    print(text)
+    return 0
