@@ -16,6 +16,7 @@ import scipy.linalg as sla
 from scipy.linalg.blas import dger
 
 from ..solution import Status
+from ._kernel import NO_CANDIDATE, RAY, SOLVED, compiled, pivots
 
 _TIE = 1e-12  # relative tolerance for ties in the ratio and lexicographic tests
 # absolute part of a tie in the ratio test, in the scaled units (every component's data have
@@ -323,9 +324,13 @@ def _start_from(B: _Basis, basis, factor, rng) -> bool:
 
 
 def _run(lcp, *, cap_iter, d, check_every, refactor_tol, pivot_tol, basis, factor, rng, tol,
-         art_rule, deadline=float("inf"), feas_tol=None):
+         art_rule, deadline=float("inf"), feas_tol=None, engine="auto", trace=None):
     """Lemke on the scaled system ``lcp`` from ``basis`` (None: from ``w = 0``); a start
-    whose basic values are ≥ ``−feas_tol`` (default ``tol``) is the answer at once."""
+    whose basic values are ≥ ``−feas_tol`` (default ``tol``) is the answer at once.
+
+    ``engine``: "numpy", "numba", "auto" (numba when installed), or "plain" (the compiled
+    loop's Python source, run uncompiled: for tests). ``trace``: a list to which each
+    entering variable is appended as ``(index, is_w)`` (the artificial: ``(-1, True)``)."""
     n = lcp.n
     B = _Basis(lcp.M, lcp.r, n + 1)
     if lcp.free is not None:
@@ -342,6 +347,30 @@ def _run(lcp, *, cap_iter, d, check_every, refactor_tol, pivot_tol, basis, facto
         ones_Y = (B.rpos < 0).astype(float)
         B.art_col = -(ones_Y + B.AX[:, :p] @ np.ones(p))
     var, is_w, first = B.ART, True, True
+    if engine == "numpy" or (engine == "auto" and compiled() is None):
+        return _loop_numpy(B, var, is_w, first, cap_iter, check_every, refactor_tol, pivot_tol,
+                           rng, art_rule, deadline, trace)
+    return _loop_kernel(B, var, is_w, first, cap_iter, check_every, refactor_tol, pivot_tol,
+                        rng, art_rule, deadline, trace,
+                        pivots if engine == "plain" else compiled() or pivots)
+
+
+def _checkpoint(B: _Basis, rng, refactor_tol):
+    """Every ``check_every`` pivots: ``K⁻¹`` rebuilt if it drifted, else the values
+    recomputed from it. False if the basis became singular."""
+    if B.drift(rng) > refactor_tol:
+        try:
+            B.refactor()
+        except (np.linalg.LinAlgError, sla.LinAlgWarning, ValueError):
+            return False
+    else:
+        B.recompute_values()
+    return True
+
+
+def _loop_numpy(B, var, is_w, first, cap_iter, check_every, refactor_tol, pivot_tol, rng,
+                art_rule, deadline, trace):
+    """The pivoting loop in numpy (the reference; used without numba)."""
     it = 0
     clock = time.perf_counter
     while it < cap_iter:
@@ -350,6 +379,8 @@ def _run(lcp, *, cap_iter, d, check_every, refactor_tol, pivot_tol, basis, facto
             return B, Status.TIME_LIMIT, it, f"time limit reached after {it} pivots"
         a = B.column(var, is_w)
         aX, beta = B.direction(a)
+        if trace is not None:
+            trace.append((int(var), bool(is_w)))
         choice = _choose_leaving(B, aX, beta, first, pivot_tol, art_rule)
         if choice is None:
             return B, Status.RAY_TERMINATION, it, f"ray on entering {'w' if is_w else 'z'}[{var}]"
@@ -365,13 +396,45 @@ def _run(lcp, *, cap_iter, d, check_every, refactor_tol, pivot_tol, basis, facto
             B.recompute_values()
             return B, Status.SOLVED, it, ""
         var, is_w = leaving, not leaving_is_w  # the complement enters next
-        if it % check_every == 0:
-            if B.drift(rng) > refactor_tol:
-                try:
-                    B.refactor()
-                except (np.linalg.LinAlgError, sla.LinAlgWarning, ValueError):
-                    return B, Status.NUMERICAL_ERROR, it, "basis became singular"
-            else:
-                B.recompute_values()
+        if it % check_every == 0 and not _checkpoint(B, rng, refactor_tol):
+            return B, Status.NUMERICAL_ERROR, it, "basis became singular"
     return B, Status.ITERATION_LIMIT, it, f"{it} pivots without a solution"
 
+
+def _loop_kernel(B, var, is_w, first, cap_iter, check_every, refactor_tol, pivot_tol, rng,
+                 art_rule, deadline, trace, kernel):
+    """The same loop, ``check_every`` pivots at a time in the compiled kernel
+    (:mod:`lcpfric.backends._kernel`); the time limit is checked between calls."""
+    cap = B.xs.shape[0]
+    G = np.zeros((cap, cap))
+    free = np.ascontiguousarray(B.free, dtype=np.bool_)
+    art = np.ascontiguousarray(B.art_col, dtype=float)
+    none = np.zeros((0, 2), dtype=np.int64)
+    it = 0
+    clock = time.perf_counter
+    while it < cap_iter:
+        if clock() > deadline:
+            B.recompute_values()
+            return B, Status.TIME_LIMIT, it, f"time limit reached after {it} pivots"
+        steps = min(check_every - it % check_every, cap_iter - it)
+        p = B.p
+        G[:p, :p] = B.Kinv
+        log = np.zeros((steps, 2), dtype=np.int64) if trace is not None else none
+        out, k, p, var, is_w = kernel(
+            B.MF, B.AX, G, B.xs, B.rs, B.rpos, B.xpos, B.xX, B.z, free, art, p, int(var),
+            bool(is_w), bool(first), steps, pivot_tol, bool(art_rule), _TIE, _TIE_ABS,
+            _BIG_AMONG_TIES, log)
+        B.p = p
+        B.Kinv = G[:p, :p].copy()
+        if trace is not None:
+            trace.extend((int(v), bool(w)) for v, w in log[: k + (out == RAY)])
+        it += k
+        first = first and k == 0
+        if out == SOLVED:
+            B.recompute_values()
+            return B, Status.SOLVED, it, ""
+        if out in (RAY, NO_CANDIDATE):
+            return B, Status.RAY_TERMINATION, it, f"ray on entering {'w' if is_w else 'z'}[{var}]"
+        if it % check_every == 0 and not _checkpoint(B, rng, refactor_tol):
+            return B, Status.NUMERICAL_ERROR, it, "basis became singular"
+    return B, Status.ITERATION_LIMIT, it, f"{it} pivots without a solution"

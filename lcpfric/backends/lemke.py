@@ -55,6 +55,14 @@ copositive-plus (Cottle, Pang & Stone, Thm 4.4.13), and the ``M`` of (43) is not
 A cold run that ends without a solution is repeated ``ray_restarts`` times (2) with another
 covering vector (seeded by ``seed``), each a different path.
 
+Engine (``engine="auto"``). The pivoting loop runs compiled by numba when it is installed
+(``pip install 'lcpfric[fast]'``; :mod:`lcpfric.backends._kernel`), else in numpy
+(:mod:`lcpfric.backends._pivoting`); ``"numba"`` or ``"numpy"`` chooses. Both take the same
+pivots (``tests/test_kernel.py`` compares them with each other and with a textbook tableau).
+The compiled loop saves the interpreter's 50–90 µs per pivot (3–5 µs per pivot remain at
+n ≤ 150); at first use it costs a one-off compilation of about 6 s, cached on disk, and
+then about 1 s per process to import numba and load it (``studies/bench_lemke.py``).
+
 Native options: ``covering`` (``d``, in the units of the LCP as given; default: ones in the
 scaled units; given, no restarts), ``ray_restarts`` (2), ``check_every`` (25), ``refactor_tol``
 (1e-9), ``pivot_tol`` (1e-9: the smallest entry of the entering column, in the scaled
@@ -65,7 +73,7 @@ measured 2.3× slower on a busy 2-core machine (:mod:`lcpfric.threads`); applied
 threadpoolctl when installed, n ≥ 200;
 None leaves the BLAS alone). ``max_iter`` defaults to ``max(1000, 50 n)`` pivots;
 ``time_limit`` (seconds) stops the pivoting with ``Status.TIME_LIMIT`` (checked at every
-pivot and between starts).
+pivot in numpy, every ``check_every`` pivots compiled, and between starts); ``engine``.
 """
 
 from __future__ import annotations
@@ -79,10 +87,12 @@ import scipy.linalg as sla
 from ..errors import InputError
 from ..layout import Layout
 from ..lcp import LCP
+from ..optional import check
 from ..solution import BackendResult, Status
 from ..threads import blas_limit
 from ._crash import crash
 from ._factor import LemkeFactor, warm_basis
+from ._kernel import compiled
 from ._pivoting import _run
 from ._scaling import _crash_basis, _free_rigid_body, _Scaled, normalized
 
@@ -112,6 +122,7 @@ def solve(
     mixed: bool = True,
     crash_start: bool = True,
     ray_restarts: int = 2,
+    engine: str = "auto",
 ) -> BackendResult:
     """Solve ``lcp`` by lexicographic Lemke (see the module docstring)."""
     t0 = time.perf_counter()
@@ -120,11 +131,15 @@ def solve(
     d = None if covering is None else np.asarray(covering, dtype=float)
     if d is not None and (d.shape != (n,) or not np.all(d > 0) or not np.all(np.isfinite(d))):
         raise InputError(f"covering: expected {n} positive finite entries")
+    if engine not in ("auto", "numba", "numpy"):
+        raise InputError(f"engine: expected 'auto', 'numba' or 'numpy', got {engine!r}")
+    if engine == "numba" and compiled() is None:
+        check("numba", "fast", "the compiled pivoting loop (engine='numba')")
     basis, factor = warm_basis(lcp, warm_start)
     rng = np.random.default_rng(seed)
     opts = dict(cap_iter=cap_iter, check_every=check_every, refactor_tol=refactor_tol,
                 pivot_tol=pivot_tol, rng=rng, tol=tol, art_rule=artificial_leaves_on_tie,
-                deadline=t0 + time_limit)
+                deadline=t0 + time_limit, engine=engine)
     opts["threads"] = blas_threads if n >= _THREADS_FROM_N else None
     if basis is None and d is None and scale:
         parts = _parts(lcp)
@@ -133,7 +148,7 @@ def solve(
                 check_every=check_every, refactor_tol=refactor_tol, pivot_tol=pivot_tol,
                 seed=seed, artificial_leaves_on_tie=artificial_leaves_on_tie,
                 blas_threads=blas_threads, mixed=mixed, crash_start=crash_start,
-                ray_restarts=ray_restarts))
+                ray_restarts=ray_restarts, engine=engine))
     sc, B, status, it, msg, extras = _attempts(lcp, basis, factor, d, scale, mixed,
                                                crash_start, opts, int(ray_restarts))
     return _result(lcp, sc, B, status, it, msg, extras, t0)

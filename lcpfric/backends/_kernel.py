@@ -1,0 +1,342 @@
+"""The pivoting loop of :mod:`lcpfric.backends._pivoting`, compiled with numba when it is
+installed (``pip install lcpfric[fast]``).
+
+The same rules as the numpy engine, statement for statement: the direction ``α = C⁻¹ a``,
+the ratio test with its ties (the artificial leaves on a tie; among tied rows, small pivots
+drop out; then the lexicographic minimum of the rows of ``C⁻¹``), and the four updates of
+``K⁻¹`` (column replaced, bordered, deflated, row replaced). What stays in Python is what is
+done once per ``check_every`` pivots: the time limit, the drift check and a refactorization.
+
+Why compiled: at n ≤ 300 a pivot costs O(p²) ≤ 10⁵ flops, a few microseconds, but the numpy
+engine spends about 50–90 µs of interpreter time per pivot on its dozen small array
+operations. Here ``K⁻¹`` lives in a ``cap × cap`` buffer (only its leading ``p × p`` block
+is meaningful) so that no pivot allocates.
+
+The loop is plain Python over numpy arrays: without numba it still runs (slowly), which is
+how the tests check it against the numpy engine on machines either way.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+ART = -1
+# outcomes of one call
+CHUNK, SOLVED, RAY, NO_CANDIDATE = 0, 1, 2, 3
+
+
+def pivots(MF, AX, G, xs, rs, rpos, xpos, xX, z, free, art_col, p, var, is_w, first, steps,
+           pivot_tol, art_rule, tie, tie_abs, big_among_ties, trace):
+    """Up to ``steps`` complementary pivots from the state given (modified in place).
+
+    Returns ``(outcome, pivots taken, p, var, is_w)``: ``var``/``is_w`` the variable to
+    enter next (for a ray: the one that found no blocking row). ``trace`` (``steps × 2``
+    int64, or 0 rows) records each entering variable as ``(var, is_w)``.
+    """
+    n = z.shape[0]
+    a = np.empty(n)
+    aX = np.empty(n + 1)
+    beta = np.empty(n)
+    rho = np.empty(n + 1)
+    col = np.empty(n + 1)
+    alpha = np.empty(n + 1)
+    x = np.empty(n + 1)
+    where = np.empty(n + 1, dtype=np.int64)  # slot (< p) or row index + p of each candidate
+    cand = np.empty(n + 1, dtype=np.int64)
+    taken = 0
+    while taken < steps:
+        # ------------------------------------------------------------ the entering column
+        if var == ART:
+            for i in range(n):
+                a[i] = art_col[i]
+        elif is_w:
+            for i in range(n):
+                a[i] = -MF[i, var]
+        else:
+            for i in range(n):
+                a[i] = 0.0
+            a[var] = 1.0
+        # α: aX = K⁻¹ a_R, β = a − A_X aX
+        for s in range(p):
+            acc = 0.0
+            for j in range(p):
+                acc += G[s, j] * a[rs[j]]
+            aX[s] = acc
+        for i in range(n):
+            beta[i] = a[i]
+        for s in range(p):
+            f = aX[s]
+            if f != 0.0:
+                for i in range(n):
+                    beta[i] -= f * AX[i, s]
+        if trace.shape[0] > taken:
+            trace[taken, 0] = var
+            trace[taken, 1] = 1 if is_w else 0
+        # ------------------------------------------------------------ the ratio test
+        m = 0
+        for s in range(p):
+            alpha[m] = aX[s]
+            x[m] = xX[s]
+            where[m] = s
+            m += 1
+        for i in range(n):
+            if rpos[i] < 0:
+                alpha[m] = beta[i]
+                x[m] = z[i]
+                where[m] = p + i
+                m += 1
+        nc = 0
+        theta = 0.0
+        sign = 1.0
+        art_slot = -1
+        if first:
+            sign = -1.0
+            theta = -np.inf
+            for t in range(m):
+                bounded = t >= p or xs[t] < 0 or not free[xs[t]]
+                if alpha[t] < 0 and bounded:
+                    rat = x[t] / alpha[t]
+                    if rat > theta:
+                        theta = rat
+                    cand[nc] = t
+                    nc += 1
+            if nc == 0:
+                return NO_CANDIDATE, taken, p, var, is_w
+            k = 0
+            for c in range(nc):
+                t = cand[c]
+                if x[t] - theta * alpha[t] <= tie * abs(x[t]) + tie_abs:
+                    cand[k] = t
+                    k += 1
+            nc = k
+        else:
+            theta = np.inf
+            for t in range(m):
+                bounded = t >= p or xs[t] < 0 or not free[xs[t]]
+                if alpha[t] > pivot_tol and bounded:
+                    xc = max(x[t], 0.0)
+                    rat = xc / alpha[t]
+                    if rat < theta:
+                        theta = rat
+                    cand[nc] = t
+                    nc += 1
+            if nc == 0:
+                return RAY, taken, p, var, is_w
+            k = 0
+            for c in range(nc):
+                t = cand[c]
+                xc = max(x[t], 0.0)
+                if xc - theta * alpha[t] <= tie * xc + tie_abs:
+                    cand[k] = t
+                    k += 1
+            nc = k
+            if art_rule:
+                for c in range(nc):
+                    t = cand[c]
+                    if t < p and xs[t] == ART:
+                        art_slot = t
+                        break
+        if art_slot >= 0:
+            t = art_slot
+            theta = max(x[t], 0.0) / alpha[t]
+        else:
+            if nc > 1:  # small pivots among the tied rows drop out
+                top = 0.0
+                for c in range(nc):
+                    top = max(top, abs(alpha[cand[c]]))
+                k = 0
+                for c in range(nc):
+                    if abs(alpha[cand[c]]) >= big_among_ties * top:
+                        cand[k] = cand[c]
+                        k += 1
+                nc = k
+            if nc > 1:
+                t = _lexmin(G, AX, rs, p, n, cand, nc, where, alpha, sign, tie)
+            else:
+                t = cand[0]
+            theta = max(x[t] / alpha[t], 0.0)
+        # ------------------------------------------------------------ the update
+        if t < p:
+            leave_slot, leave_row = t, -1
+            leaving, leaving_is_w = xs[t], True
+        else:
+            leave_slot, leave_row = -1, where[t] - p
+            leaving, leaving_is_w = leave_row, False
+        for s in range(p):
+            xX[s] -= theta * aX[s]
+        for i in range(n):
+            z[i] -= theta * beta[i]
+        if is_w or var == ART:
+            if leave_slot >= 0:  # column replacement
+                s = leave_slot
+                piv = aX[s]
+                for j in range(p):
+                    rho[j] = G[s, j] / piv
+                for i in range(p):
+                    f = aX[i]
+                    if f != 0.0:
+                        for j in range(p):
+                            G[i, j] -= f * rho[j]
+                for j in range(p):
+                    G[s, j] = rho[j]
+            else:  # bordering: z_i leaves, row i joins R, the column joins X
+                i0 = leave_row
+                piv = beta[i0]
+                _row_times_inverse(AX, G, i0, p, rho)
+                for i in range(p):
+                    f = aX[i] / piv
+                    for j in range(p):
+                        G[i, j] += f * rho[j]
+                    G[i, p] = -f
+                for j in range(p):
+                    G[p, j] = -rho[j] / piv
+                G[p, p] = 1.0 / piv
+                rs[p] = i0
+                rpos[i0] = p
+                xs[p] = ART
+                s = p
+                p += 1
+            old = xs[s]
+            if old != ART:
+                xpos[old] = -1
+            xs[s] = var
+            if var != ART:
+                xpos[var] = s
+            for i in range(n):
+                AX[i, s] = a[i]
+            xX[s] = theta
+        else:
+            e = var  # z_e enters: row e leaves R
+            c = rpos[e]
+            if leave_slot >= 0:  # deflation: X slot s and R slot c removed
+                s = leave_slot
+                piv = G[s, c]
+                for i in range(p):
+                    col[i] = G[i, c]
+                for j in range(p):
+                    rho[j] = G[s, j]
+                for i in range(p):
+                    f = col[i] / piv
+                    if f != 0.0:
+                        for j in range(p):
+                            G[i, j] -= f * rho[j]
+                p = _drop(AX, G, xs, rs, rpos, xpos, xX, s, c, p, n)
+            else:  # row replacement: R slot c now stands for row i
+                i0 = leave_row
+                _row_times_inverse(AX, G, i0, p, rho)
+                piv = rho[c]
+                rho[c] -= 1.0
+                for i in range(p):
+                    col[i] = G[i, c]
+                for i in range(p):
+                    f = col[i] / piv
+                    if f != 0.0:
+                        for j in range(p):
+                            G[i, j] -= f * rho[j]
+                rpos[e] = -1
+                rs[c] = i0
+                rpos[i0] = c
+            z[e] = theta
+        taken += 1
+        first = False
+        if leaving == ART:
+            return SOLVED, taken, p, var, is_w
+        var, is_w = leaving, not leaving_is_w
+    return CHUNK, taken, p, var, is_w
+
+
+def _row_times_inverse(AX, G, i, p, out):
+    """``out[:p] = AX[i, :p] @ K⁻¹``."""
+    for j in range(p):
+        out[j] = 0.0
+    for s in range(p):
+        f = AX[i, s]
+        if f != 0.0:
+            for j in range(p):
+                out[j] += f * G[s, j]
+
+
+def _lexmin(G, AX, rs, p, n, cand, nc, where, alpha, sign, tie):
+    """The candidate whose row of ``C⁻¹ / (sign α)`` is lexicographically smallest."""
+    rows = np.zeros((nc, n))
+    rho = np.empty(p + 1)
+    for c in range(nc):
+        t = cand[c]
+        scale = 1.0 / (sign * alpha[t])
+        if t < p:
+            for j in range(p):
+                rows[c, rs[j]] = G[t, j] * scale
+        else:
+            i = where[t] - p
+            _row_times_inverse(AX, G, i, p, rho)
+            for j in range(p):
+                rows[c, rs[j]] = -rho[j] * scale
+            rows[c, i] += scale
+    alive = np.ones(nc, dtype=np.bool_)
+    left = nc
+    for j in range(n):
+        vmin = np.inf
+        for c in range(nc):
+            if alive[c] and rows[c, j] < vmin:
+                vmin = rows[c, j]
+        bound = vmin + tie * max(1.0, abs(vmin))
+        left = 0
+        for c in range(nc):
+            if alive[c]:
+                if rows[c, j] <= bound:
+                    left += 1
+                else:
+                    alive[c] = False
+        if left == 1:
+            break
+    for c in range(nc):
+        if alive[c]:
+            return cand[c]
+    return cand[0]
+
+
+def _drop(AX, G, xs, rs, rpos, xpos, xX, s, c, p, n):
+    """Remove X slot ``s`` and R slot ``c`` (the last slot moves into the hole); new p."""
+    last = p - 1
+    var = xs[s]
+    if var != ART:
+        xpos[var] = -1
+    rpos[rs[c]] = -1
+    if s != last:
+        moved = xs[last]
+        xs[s] = moved
+        if moved != ART:
+            xpos[moved] = s
+        for i in range(n):
+            AX[i, s] = AX[i, last]
+        xX[s] = xX[last]
+        for j in range(p):
+            G[s, j] = G[last, j]
+    if c != last:
+        moved = rs[last]
+        rs[c] = moved
+        rpos[moved] = c
+        for i in range(p):
+            G[i, c] = G[i, last]
+    return last
+
+
+_COMPILED = None
+
+
+def compiled():
+    """The compiled loop, or None when numba is not installed (compiled on first use and
+    cached on disk)."""
+    global _COMPILED
+    if _COMPILED is None:
+        try:
+            import numba
+        except ImportError:
+            _COMPILED = False
+        else:
+            jit = numba.njit(cache=True, nogil=True)
+            g = globals()
+            for name in ("_row_times_inverse", "_lexmin", "_drop"):
+                g[name] = jit(g[name])
+            _COMPILED = jit(pivots)
+    return _COMPILED or None
