@@ -321,6 +321,71 @@ def _drop(AX, G, xs, rs, rpos, xpos, xX, s, c, p, n):
     return last
 
 
+def drift(G, AX, rs, p, v):
+    """``max |K⁻¹ K v − v|`` (``K = AX[rs, :p]``), the check of the updated inverse."""
+    Kv = np.zeros(p)
+    for s in range(p):
+        f = v[s]
+        for j in range(p):
+            Kv[j] += AX[rs[j], s] * f
+    worst = 0.0
+    for i in range(p):
+        acc = 0.0
+        for j in range(p):
+            acc += G[i, j] * Kv[j]
+        worst = max(worst, abs(acc - v[i]))
+    return worst
+
+
+def values(G, AX, rs, r, p, xX, z):
+    """The basic values from ``K⁻¹`` (``x_X = K⁻¹ r_R``, refined while the residual halves,
+    at most 3 steps) and ``z = r − A_X x_X`` on the rows where ``z`` is basic."""
+    n = r.shape[0]
+    rR = np.empty(p)
+    for j in range(p):
+        rR[j] = r[rs[j]]
+    x = np.zeros(p)
+    for i in range(p):
+        acc = 0.0
+        for j in range(p):
+            acc += G[i, j] * rR[j]
+        x[i] = acc
+    res = _residual(AX, rs, rR, x, p)
+    size = 0.0
+    for j in range(p):
+        size = max(size, abs(res[j]))
+    for _ in range(3):
+        for i in range(p):
+            acc = 0.0
+            for j in range(p):
+                acc += G[i, j] * res[j]
+            x[i] += acc
+        res = _residual(AX, rs, rR, x, p)
+        new = 0.0
+        for j in range(p):
+            new = max(new, abs(res[j]))
+        if not new < 0.5 * size:
+            break
+        size = new
+    for i in range(p):
+        xX[i] = x[i]
+    for i in range(n):
+        z[i] = r[i]
+    for s in range(p):
+        f = x[s]
+        for i in range(n):
+            z[i] -= AX[i, s] * f
+
+
+def _residual(AX, rs, rR, x, p):
+    res = rR.copy()
+    for s in range(p):
+        f = x[s]
+        for j in range(p):
+            res[j] -= AX[rs[j], s] * f
+    return res
+
+
 _COMPILED = None
 
 
@@ -336,7 +401,14 @@ def compiled():
         else:
             jit = numba.njit(cache=True, nogil=True)
             g = globals()
-            for name in ("_row_times_inverse", "_lexmin", "_drop"):
+            for name in ("_row_times_inverse", "_lexmin", "_drop", "_residual", "drift",
+                         "values"):
                 g[name] = jit(g[name])
             _COMPILED = jit(pivots)
     return _COMPILED or None
+
+
+def helpers():
+    """(drift, values), compiled when :func:`compiled` is."""
+    compiled()
+    return drift, values

@@ -16,7 +16,7 @@ import scipy.linalg as sla
 from scipy.linalg.blas import dger
 
 from ..solution import Status
-from ._kernel import NO_CANDIDATE, RAY, SOLVED, compiled, pivots
+from ._kernel import NO_CANDIDATE, RAY, SOLVED, compiled, helpers, pivots
 
 _TIE = 1e-12  # relative tolerance for ties in the ratio and lexicographic tests
 # absolute part of a tie in the ratio test, in the scaled units (every component's data have
@@ -404,37 +404,54 @@ def _loop_numpy(B, var, is_w, first, cap_iter, check_every, refactor_tol, pivot_
 def _loop_kernel(B, var, is_w, first, cap_iter, check_every, refactor_tol, pivot_tol, rng,
                  art_rule, deadline, trace, kernel):
     """The same loop, ``check_every`` pivots at a time in the compiled kernel
-    (:mod:`lcpfric.backends._kernel`); the time limit is checked between calls."""
+    (:mod:`lcpfric.backends._kernel`); the time limit is checked between calls. ``K⁻¹``
+    lives in the kernel's buffer ``G`` until the end."""
     cap = B.xs.shape[0]
     G = np.zeros((cap, cap))
+    G[: B.p, : B.p] = B.Kinv
+    drift, values = helpers()
     free = np.ascontiguousarray(B.free, dtype=np.bool_)
     art = np.ascontiguousarray(B.art_col, dtype=float)
     none = np.zeros((0, 2), dtype=np.int64)
     it = 0
     clock = time.perf_counter
+    status, msg = Status.ITERATION_LIMIT, ""
     while it < cap_iter:
         if clock() > deadline:
-            B.recompute_values()
-            return B, Status.TIME_LIMIT, it, f"time limit reached after {it} pivots"
+            values(G, B.AX, B.rs, B.r, B.p, B.xX, B.z)
+            status, msg = Status.TIME_LIMIT, f"time limit reached after {it} pivots"
+            break
         steps = min(check_every - it % check_every, cap_iter - it)
-        p = B.p
-        G[:p, :p] = B.Kinv
         log = np.zeros((steps, 2), dtype=np.int64) if trace is not None else none
         out, k, p, var, is_w = kernel(
-            B.MF, B.AX, G, B.xs, B.rs, B.rpos, B.xpos, B.xX, B.z, free, art, p, int(var),
+            B.MF, B.AX, G, B.xs, B.rs, B.rpos, B.xpos, B.xX, B.z, free, art, B.p, int(var),
             bool(is_w), bool(first), steps, pivot_tol, bool(art_rule), _TIE, _TIE_ABS,
             _BIG_AMONG_TIES, log)
         B.p = p
-        B.Kinv = G[:p, :p].copy()
         if trace is not None:
-            trace.extend((int(v), bool(w)) for v, w in log[: k + (out == RAY)])
+            trace.extend((int(v), bool(w)) for v, w in log[: k + (out in (RAY, NO_CANDIDATE))])
         it += k
         first = first and k == 0
         if out == SOLVED:
-            B.recompute_values()
-            return B, Status.SOLVED, it, ""
+            values(G, B.AX, B.rs, B.r, p, B.xX, B.z)
+            status = Status.SOLVED
+            break
         if out in (RAY, NO_CANDIDATE):
-            return B, Status.RAY_TERMINATION, it, f"ray on entering {'w' if is_w else 'z'}[{var}]"
-        if it % check_every == 0 and not _checkpoint(B, rng, refactor_tol):
-            return B, Status.NUMERICAL_ERROR, it, "basis became singular"
-    return B, Status.ITERATION_LIMIT, it, f"{it} pivots without a solution"
+            status = Status.RAY_TERMINATION
+            msg = f"ray on entering {'w' if is_w else 'z'}[{var}]"
+            break
+        if it % check_every == 0:
+            if p and drift(G, B.AX, B.rs, p, rng.standard_normal(p)) > refactor_tol:
+                B.Kinv = G[:p, :p].copy()
+                try:
+                    B.refactor()
+                except (np.linalg.LinAlgError, sla.LinAlgWarning, ValueError):
+                    status, msg = Status.NUMERICAL_ERROR, "basis became singular"
+                    break
+                G[:p, :p] = B.Kinv
+            else:
+                values(G, B.AX, B.rs, B.r, p, B.xX, B.z)
+    else:
+        msg = f"{it} pivots without a solution"
+    B.Kinv = G[: B.p, : B.p].copy()
+    return B, status, it, msg

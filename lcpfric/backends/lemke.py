@@ -136,7 +136,7 @@ def solve(
     if engine == "numba" and compiled() is None:
         check("numba", "fast", "the compiled pivoting loop (engine='numba')")
     basis, factor = warm_basis(lcp, warm_start)
-    rng = np.random.default_rng(seed)
+    rng = _LazyRng(seed)
     opts = dict(cap_iter=cap_iter, check_every=check_every, refactor_tol=refactor_tol,
                 pivot_tol=pivot_tol, rng=rng, tol=tol, art_rule=artificial_leaves_on_tie,
                 deadline=t0 + time_limit, engine=engine)
@@ -160,6 +160,19 @@ def solve(
 # 00071, n = 267 in 13 parts, the largest 47 %, a split solve took 24 ms against 7.3 ms)
 _SPLIT_FROM = 500
 _SPLIT_GAIN = 0.5
+
+
+class _LazyRng:
+    """``np.random.default_rng(seed)``, made at its first draw (most solves draw nothing, and
+    making one costs about 20 µs)."""
+
+    def __init__(self, seed):
+        self.seed, self._rng = seed, None
+
+    def __getattr__(self, name):
+        if self._rng is None:
+            self._rng = np.random.default_rng(self.seed)
+        return getattr(self._rng, name)
 
 
 def _parts(lcp: LCP):
