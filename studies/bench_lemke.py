@@ -25,26 +25,37 @@ import time
 import numpy as np
 import scipy
 import scipy.linalg as sla
-from benchtools import out_option
+from benchtools import out_option, report
 
 from lcpfric import ContactProblem, solve
 from lcpfric.threads import blas_limit
 
-# The goal: the ratio to one LU that Siconos' C lexicographic Lemke takes on friction LCPs of
-# eq. (43), timed side by side with it (the same M and r, one BLAS thread) on another machine;
-# Siconos is not a dependency, so these are not re-measured here. n: (bound, as stated).
-GOAL = {300: (2.8, "2.5–2.8×"), 1200: (6.0, "6×")}
+# Siconos' C lexicographic Lemke (lcp_lexicolemke) as a ratio to one LU of the same M, timed
+# side by side with lcpfric on friction LCPs of eq. (43) (the same M and r, one BLAS thread) on
+# another machine; Siconos is not a dependency, so these are the bar, not re-measured here.
+SICONOS = {60: 0.86, 150: 2.3, 300: 2.8, 600: 4.4, 1200: 6.0, 2400: 20.0}
+# the goals for lcpfric, as ratios to one LU at n (nearest size within 15 %)
+GOAL = {60: 0.8, 300: 2.0, 1200: 1.0, 2400: 1.0}
+# the ways of solving compared in one run: the numpy engine (before the compiled loop) and the
+# default engine (compiled when numba is installed), each with the default start (crash) and
+# cold from w = 0 (where every pivot is taken, hence the per-pivot time)
+WAYS = {"numpy": dict(engine="numpy"), "default": dict(),
+        "numpy cold": dict(engine="numpy", crash_start=False),
+        "default cold": dict(crash_start=False)}
 
 
 def goal_lines(rows) -> list[str]:
-    """Each measured problem within 15 % of a goal's size against that goal."""
+    """Each measured punch problem within 15 % of a goal's size against that goal and
+    against Siconos' ratio there."""
     out = []
-    for n_goal, (bound, text) in GOAL.items():
+    for n_goal, bound in GOAL.items():
         for r in rows:
-            if abs(r["n"] - n_goal) <= 0.15 * n_goal:
-                met = "met" if r["ratio"] <= bound else "not met"
-                out.append(f"- {r['problem']} (n = {r['n']}): Lemke takes {r['ratio']:.1f}× one "
-                           f"LU; the goal at n = {n_goal} is {text}: {met}.")
+            if r["problem"].startswith("punch") and abs(r["n"] - n_goal) <= 0.15 * n_goal:
+                ratio = r["default"]
+                met = "met" if ratio <= bound else "not met"
+                out.append(f"- {r['problem']} (n = {r['n']}): the default solve takes "
+                           f"{ratio:.2f}× one LU; goal ≤ {bound}×: {met} (Siconos: "
+                           f"{SICONOS[n_goal]}×).")
     return out
 
 
@@ -84,24 +95,38 @@ def _median_time(fn, repeat):
 
 
 def measure(name, lcp, repeat):
-    lu_t, lemke_t = [], []
-    sol = None
-    for _ in range(repeat):  # interleave so that machine noise hits both alike
+    """Medians over ``repeat`` rounds, the LU and each way timed in turn in every round so
+    that machine noise hits all alike."""
+    times = {way: [] for way in ("LU", *WAYS)}
+    sols = {}
+    for opts in WAYS.values():  # once untimed: the compiled loop is loaded
+        solve(lcp, **opts)
+    for _ in range(repeat):
         t, _ = _median_time(lambda: sla.lu_factor(lcp.M, check_finite=False), 1)
-        lu_t.append(t)
-        t, sol = _median_time(lambda: solve(lcp), 1)
-        lemke_t.append(t)
-    warm_t, warm = _median_time(lambda: solve(lcp, warm_start=sol), repeat)
-    lu, lk = float(np.median(lu_t)), float(np.median(lemke_t))
-    return dict(problem=name, n=lcp.n, pivots=sol.iterations, found=sol.found,
-                natural=sol.residuals.natural, lu_ms=lu * 1e3, lemke_ms=lk * 1e3,
-                ratio=lk / lu, warm_ratio=warm_t / lu, warm_pivots=warm.iterations)
+        times["LU"].append(t)
+        for way, opts in WAYS.items():
+            t, sols[way] = _median_time(lambda o=opts: solve(lcp, **o), 1)
+            times[way].append(t)
+    warm_t, warm = _median_time(lambda: solve(lcp, warm_start=sols["default"]), repeat)
+    med = {k: float(np.median(v)) for k, v in times.items()}
+    lu = med["LU"]
+    row = dict(problem=name, n=lcp.n, lu_ms=lu * 1e3, found=all(s.found for s in sols.values()),
+               natural=max(s.residuals.natural for s in sols.values()),
+               pivots=sols["default"].iterations, cold_pivots=sols["default cold"].iterations,
+               warm_ratio=warm_t / lu, warm_pivots=warm.iterations,
+               same_pivots=sols["numpy cold"].iterations == sols["default cold"].iterations)
+    for way in WAYS:
+        row[way] = med[way] / lu
+    for way in ("numpy cold", "default cold"):
+        row[f"{way} us/pivot"] = med[way] / max(sols[way].iterations, 1) * 1e6
+    return row
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--sizes", type=int, nargs="*", default=[100, 400])
+    ap.add_argument("--sizes", type=int, nargs="*", default=[20, 50, 100, 200, 400, 800],
+                    help="numbers of contact nodes k of the punch problems (n = 3k)")
     ap.add_argument("--no-siconos", action="store_true")
     out_option(ap)
     args = ap.parse_args(argv)
@@ -113,36 +138,47 @@ def main(argv=None):
         if not args.no_siconos:
             from lcpfric.io import data_dir, read_siconos
 
-            for stem in ("FrictionContactProblem00071", "FrictionContactProblem00727"):
-                f = data_dir() / "fc2d" / f"{stem}.dat"
-                if f.is_file():
-                    rows.append(measure(stem, read_siconos(f).lcp(), args.repeat))
-    head = ("| problem | n | pivots | found | natural residual | LU ms | Lemke ms | "
-            "Lemke / LU | warm re-solve / LU (pivots) |")
-    lines = [head, "|" + "---|" * 9]
+            for f in sorted((data_dir() / "fc2d").glob("*.dat")):
+                lcp = read_siconos(f).lcp()
+                rows.append(measure(f.stem, lcp, args.repeat))
+    rows.sort(key=lambda r: (not r["problem"].startswith("punch"), r["n"]))
+    head = ("| problem | n | LU ms | pivots (cold) | numpy / LU | default / LU | "
+            "numpy cold / LU | default cold / LU | µs per pivot cold: numpy, default | "
+            "Siconos / LU | warm re-solve / LU (pivots) | found | natural residual |")
+    lines = [head, "|" + "---|" * 13]
     for r in rows:
+        sic = SICONOS.get(r["n"]) if r["problem"].startswith("punch") else None
         lines.append(
-            f"| {r['problem']} | {r['n']} | {r['pivots']} | {r['found']} | {r['natural']:.1e} "
-            f"| {r['lu_ms']:.2f} | {r['lemke_ms']:.1f} | {r['ratio']:.1f} | "
-            f"{r['warm_ratio']:.2f} ({r['warm_pivots']}) |"
-        )
+            f"| {r['problem']} | {r['n']} | {r['lu_ms']:.3f} | {r['pivots']} "
+            f"({r['cold_pivots']}{'' if r['same_pivots'] else ', engines differ'}) | "
+            f"{r['numpy']:.2f} | {r['default']:.2f} | {r['numpy cold']:.2f} | "
+            f"{r['default cold']:.2f} | {r['numpy cold us/pivot']:.1f}, "
+            f"{r['default cold us/pivot']:.1f} | {'' if sic is None else sic} | "
+            f"{r['warm_ratio']:.2f} ({r['warm_pivots']}) | {r['found']} | {r['natural']:.1e} |")
     table = "\n".join(lines)
-    print(table)
-    if args.out is None:
-        return rows
-    out = args.out / "bench_lemke.md"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(
-        "# Lemke vs one dense LU (same run)\n\n"
-        f"numpy {np.__version__}, scipy {scipy.__version__}, Python {platform.python_version()},"
-        f" {platform.machine()}, one BLAS thread, repeat {args.repeat} (medians)\n\n"
-        + table + "\n\n"
-        "Goal: the ratio to one LU of Siconos' C lexicographic Lemke, timed side by side with "
-        "it on friction LCPs of eq. (43) (the same M and r, one BLAS thread) on another "
-        "machine, not re-measured here (Siconos is not a dependency): 2.5–2.8× at n = 300, "
-        "6× at n = 1200.\n\n" + "\n".join(goal_lines(rows)) + "\n"
-    )
+    text = (
+        "# Lemke against one dense LU of the same M (same run)\n\n"
+        f"numpy {np.__version__}, scipy {scipy.__version__}, Python "
+        f"{platform.python_version()}, {platform.machine()}, {compiled_text()}, one BLAS "
+        f"thread, repeat {args.repeat} (medians)\n\n"
+        "Ways: `numpy` is the pivoting loop in numpy (`engine=\"numpy\"`, the code before the "
+        "compiled loop); `default` is `solve(lcp)` (the compiled loop when numba is "
+        "installed); `cold` is from w = 0 without the crash start (`crash_start=False`), where "
+        "every pivot is taken. Siconos / LU is the ratio of Siconos' C lexicographic Lemke on "
+        "the same kind of problem, measured side by side on another machine (not re-measured "
+        "here).\n\n" + table + "\n\n" + "\n".join(goal_lines(rows)) + "\n")
+    report(text, args.out, "bench_lemke.md")
     return rows
+
+
+def compiled_text() -> str:
+    from lcpfric.backends._kernel import compiled
+
+    if compiled() is None:
+        return "numba not installed (the default is the numpy loop)"
+    import numba
+
+    return f"numba {numba.__version__}"
 
 
 if __name__ == "__main__":

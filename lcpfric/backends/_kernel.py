@@ -7,6 +7,11 @@ drop out; then the lexicographic minimum of the rows of ``C⁻¹``), and the fou
 ``K⁻¹`` (column replaced, bordered, deflated, row replaced). What stays in Python is what is
 done once per ``check_every`` pivots: the time limit, the drift check and a refactorization.
 
+Compiled with ``fastmath={"reassoc", "contract"}``: the dot products may be summed in any
+order (as BLAS does), which lets them vectorize: 1.6× fewer seconds per pivot at n = 1200,
+3× at n = 300 (measured with the gathered ``a_R``); no flag that assumes finite values, since
+the ratio test starts from ±inf.
+
 Why compiled: at n ≤ 300 a pivot costs O(p²) ≤ 10⁵ flops, a few microseconds, but the numpy
 engine spends about 50–90 µs of interpreter time per pivot on its dozen small array
 operations. Here ``K⁻¹`` lives in a ``cap × cap`` buffer (only its leading ``p × p`` block
@@ -57,10 +62,12 @@ def pivots(MF, AX, G, xs, rs, rpos, xpos, xX, z, free, art_col, p, var, is_w, fi
                 a[i] = 0.0
             a[var] = 1.0
         # α: aX = K⁻¹ a_R, β = a − A_X aX
+        for j in range(p):
+            rho[j] = a[rs[j]]  # a_R, gathered once
         for s in range(p):
             acc = 0.0
             for j in range(p):
-                acc += G[s, j] * a[rs[j]]
+                acc += G[s, j] * rho[j]
             aX[s] = acc
         for i in range(n):
             beta[i] = a[i]
@@ -399,7 +406,7 @@ def compiled():
         except ImportError:
             _COMPILED = False
         else:
-            jit = numba.njit(cache=True, nogil=True)
+            jit = numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
             g = globals()
             for name in ("_row_times_inverse", "_lexmin", "_drop", "_residual", "drift",
                          "values"):
