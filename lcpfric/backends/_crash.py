@@ -12,6 +12,19 @@ layout's table (:data:`lcpfric.layout.BASIC`: open, stick, slip+, slip−, each 
 ``w``; an open node in either of its two bases, :data:`~lcpfric.layout.OPEN_Z` on the slip+
 side), a primal-dual active set iteration; without it, per variable. The iteration stops
 when the number of infeasible variables has not decreased for three iterations.
+
+Cost. The first iterations change hundreds of indices and each takes an LU of the block
+(no copy of ``M[:, W]``: ``z = r + M w`` with ``w = 0`` off ``W``). Once a basis differs
+from the previous one in at most ``_UPDATE_BELOW`` (15 %) of its block, the crash forms the
+explicit inverse of its block (LU and a blocked ``getri``) and reaches every later basis by
+an exact Schur-complement update of that inverse (drop, then border; a complement with
+``rcond < 1e-10`` is refused and the block factored afresh). Measured on one BLAS thread
+at ``p = 570`` (the block of the punch at n = 1200): an LU 4.2 ms, the inverse 13 ms (LU and
+``getri``), an update for ~25 changed indices 3–4.6 ms (three ``p × k × p`` products and a
+``p²`` copy; at 15 % of ``p`` it costs about one LU), a Lemke pivot 0.65 ms. The inverse is
+not extra work: Lemke starts from the crash's basis with exactly this ``K⁻¹`` (``K =
+−M̃[W, W]``, handed over as its factor, no new factorization), which before cost an
+``inv`` of the same block.
 """
 
 from __future__ import annotations
@@ -20,11 +33,17 @@ import warnings
 
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg.lapack import dgecon, dgetrf, dgetri, dgetrs
 
 from ..layout import BITS, OPEN_Z, ORDER, Layout, NodeStatus
 from ._scaling import _Scaled
 
 __all__ = ["crash"]
+
+# a basis this close (indices changed, as a fraction of the block) to the last one is
+# reached by a Schur-complement update of the explicit inverse instead of a new LU
+_UPDATE_BELOW = 0.15
+_RCOND = 1e-10  # a Schur complement less well conditioned: factored afresh
 
 # the codes of Layout.basis; an open node also carries which of its two bases it is in
 OPEN, STICK, SLIP_PLUS, SLIP_MINUS = (ORDER.index(s) for s in (
@@ -68,8 +87,117 @@ def _update(status: np.ndarray, open_z: np.ndarray, w: np.ndarray, z: np.ndarray
     return new, new_z
 
 
+class _Block:
+    """The explicit inverse ``G`` of the principal block ``A[S, S]`` of ``A = −M̃`` (``S``
+    in ``G``'s order), changed to a nearby index set by a Schur-complement update: exact, in
+    BLAS-3 products of ``p × k`` (``k`` indices changed), no new factorization. The factor a
+    crash hands to Lemke (``xs = rs = S``, ``Kinv = G``: its reduced basis matrix
+    ``K = −M̃[S, S]``)."""
+
+    owned = True  # Lemke may update ``Kinv`` in place (no copy)
+
+    def __init__(self, S: np.ndarray, G: np.ndarray):
+        self.xs = self.rs = S
+        self.Kinv = G
+
+    @property
+    def S(self) -> np.ndarray:
+        return self.xs
+
+    def copy(self) -> _Block:
+        return _Block(self.xs.copy(), self.Kinv.copy())
+
+    @staticmethod
+    def factor(sc: _Scaled, S: np.ndarray) -> _Block | None:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", sla.LinAlgWarning)
+                lu, piv = sla.lu_factor(-_principal(sc.M, S), overwrite_a=True,
+                                        check_finite=False)
+            # a blocked inverse needs its workspace (the wrapper's default is one column:
+            # 3× slower at p = 570)
+            G, info = dgetri(lu, piv, lwork=max(1, 64 * S.size), overwrite_lu=True)
+        except (np.linalg.LinAlgError, sla.LinAlgWarning, ValueError):
+            return None
+        if info != 0 or not np.all(np.isfinite(G)):
+            return None
+        return _Block(S, G)
+
+    def moved(self, sc: _Scaled, basis: np.ndarray) -> _Block | None:
+        """The block of ``basis`` by update, or None where a Schur complement is singular or
+        ill-conditioned (then it is factored afresh)."""
+        S, G = self.S, self.Kinv
+        inside = basis[S]
+        if not inside.all():  # drop: G_KK − G_KD G_DD⁻¹ G_DK is the inverse of A[K, K]
+            d, k = np.flatnonzero(~inside), np.flatnonzero(inside)
+            Gd = G.take(d, axis=0)
+            X = _solve(Gd[:, d], Gd.take(k, axis=1))
+            if X is None:
+                return None
+            G = G.take(k, axis=0)
+            Gk = G.take(k, axis=1)
+            Gk -= G[:, d] @ X
+            G = Gk
+            S = S[k]
+        old = np.zeros(basis.size, dtype=bool)
+        old[S] = True
+        a = np.flatnonzero(basis & ~old)
+        if a.size:  # border: the Schur complement A_aa − A_aS G A_Sa
+            Ma = sc.M[:, a]  # columns, then rows: no fancy gather of the big block
+            MSa, MaS = Ma[S], sc.M[a][:, S]
+            U = -(G @ MSa)
+            V = -(MaS @ G)
+            Sch = MaS @ U - Ma[a]
+            X = _solve(Sch, np.concatenate([V, np.eye(a.size)], axis=1))
+            if X is None:
+                return None
+            SiV, Si = X[:, :-a.size], X[:, -a.size:]
+            p = S.size
+            H = np.empty((p + a.size, p + a.size))
+            H[:p, :p] = G
+            H[:p, :p] += U @ SiV
+            H[:p, p:] = -(U @ Si)
+            H[p:, :p] = -SiV
+            H[p:, p:] = Si
+            G, S = H, np.concatenate([S, a])
+        return _Block(S, G)
+
+
+def _principal(M: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """``M[S, S]`` (``M`` in Fortran order: its columns first, then their rows, 2–3× faster
+    than one fancy index of both)."""
+    return M[:, S][S]
+
+
+def _solve(A: np.ndarray, B: np.ndarray) -> np.ndarray | None:
+    """``A⁻¹ B`` for a small ``A``, or None if ``A`` is singular or its reciprocal condition
+    number is below ``_RCOND`` (an update through it would lose too many digits)."""
+    lu, piv, info = dgetrf(A)
+    if info != 0:
+        return None
+    rcond, info = dgecon(lu, np.abs(A).sum(axis=0).max(), norm="1")
+    if info != 0 or not rcond >= _RCOND:
+        return None
+    X, info = dgetrs(lu, piv, B)
+    return X if info == 0 else None
+
+
+def _values(sc: _Scaled, block: _Block):
+    """(w, z) of the complementary basis of ``block`` (one step of iterative refinement:
+    the residual of the basic rows is ``z[S]``)."""
+    S, G = block.S, block.Kinv
+    w = np.zeros(sc.n)
+    if S.size:
+        w[S] = G @ sc.r[S]
+        z = sc.r + sc.M @ w
+        w[S] += G @ z[S]
+    z = sc.r + sc.M @ w
+    z[S] = 0.0
+    return w, z
+
+
 def _solve_basis(sc: _Scaled, basis: np.ndarray):
-    """(w, z) of a complementary basis, or None if it is singular."""
+    """(w, z) of a complementary basis by an LU of its block, or None if it is singular."""
     W = np.flatnonzero(basis)
     w = np.zeros(sc.n)
     z = sc.r.copy()
@@ -77,19 +205,21 @@ def _solve_basis(sc: _Scaled, basis: np.ndarray):
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("error", sla.LinAlgWarning)
-                lu = sla.lu_factor(-sc.M[np.ix_(W, W)], check_finite=False)
+                lu = sla.lu_factor(-_principal(sc.M, W), overwrite_a=True,
+                                   check_finite=False)
             w[W] = sla.lu_solve(lu, sc.r[W], check_finite=False)
         except (np.linalg.LinAlgError, sla.LinAlgWarning, ValueError):
             return None
-        z += sc.M[:, W] @ w[W]
+        z += sc.M @ w  # the whole M against a w that is 0 off W: no copy of M[:, W]
         z[W] = 0.0
     return w, z
 
 
 def crash(sc: _Scaled, layout: Layout | None, *, iters: int = 12,
-          tol: float = 1e-12) -> tuple[np.ndarray | None, int, float]:
-    """(basis, iterations, infeasible): the best basis found and how many of its basic
-    values are negative (0: it is a solution)."""
+          tol: float = 1e-12) -> tuple[np.ndarray | None, int, float, _Block | None]:
+    """(basis, iterations, infeasible, factor): the best basis found, how many of its basic
+    values are negative (0: it is a solution), and the inverse of its block when the crash
+    holds it (see the module docstring), else None."""
     free = sc.free if sc.free is not None else np.zeros(sc.n, dtype=bool)
     eps = tol * max(1.0, float(np.abs(sc.r).max()))
     structured = layout is not None and layout.k
@@ -99,21 +229,28 @@ def crash(sc: _Scaled, layout: Layout | None, *, iters: int = 12,
         basis = _basis_of(status, open_z, sc, layout)
     else:
         basis = sc.r < 0
-    best, best_count, stall = None, np.inf, 0
+    best, best_block, best_count, stall = None, None, np.inf, 0
+    block, prev = None, None
     for it in range(1, iters + 1):
-        wz = _solve_basis(sc, basis)
+        p = int(np.count_nonzero(basis))
+        if block is not None:
+            changed = block.S.size + p - 2 * int(np.count_nonzero(basis[block.S]))
+            block = block.moved(sc, basis) if changed <= _UPDATE_BELOW * p else None
+        elif prev is not None and np.count_nonzero(basis != prev) <= _UPDATE_BELOW * p:
+            block = _Block.factor(sc, np.flatnonzero(basis))
+        wz = _values(sc, block) if block is not None else _solve_basis(sc, basis)
         if wz is None:
-            return best, it, best_count
+            return best, it, best_count, best_block
         w, z = wz
         count = int(np.count_nonzero((w < -eps) & ~free) + np.count_nonzero(z < -eps))
         if count < best_count:
-            best, best_count, stall = basis.copy(), count, 0
+            best, best_block, best_count, stall = basis.copy(), block, count, 0
         else:
             stall += 1
         if count == 0:
-            return basis, it, 0
+            return basis, it, 0, block
         if stall >= 3:
-            return best, it, best_count
+            return best, it, best_count, best_block
         if structured:
             status, open_z = _update(status, open_z, w, z, layout, eps)
             new = _basis_of(status, open_z, sc, layout)
@@ -122,6 +259,6 @@ def crash(sc: _Scaled, layout: Layout | None, *, iters: int = 12,
             new[(w < -eps) & ~free] = False
             new[z < -eps] = True
         if np.array_equal(new, basis):  # e.g. a violation in the rigid-body rows
-            return best, it, best_count
-        basis = new
-    return best, iters, best_count
+            return best, it, best_count, best_block
+        prev, basis = basis, new
+    return best, iters, best_count, best_block

@@ -65,21 +65,24 @@ class _Basis:
         p, rs = self.p, self.rs[: self.p]
         if p:
             rR = self.r[rs]
-            K = self.K()
+            AX = self.AX[:, :p]
             xX = self.Kinv @ rR
-            # iterative refinement while it helps (at most 3 steps: K⁻¹ may carry drift)
-            res = rR - K @ xX
+            # iterative refinement while it helps (at most 3 steps: K⁻¹ may carry drift);
+            # K x = (C_X x)[R]: one product with the basic columns gives K x and z, no copy
+            y = AX @ xX
+            res = rR - y[rs]
             size = np.abs(res).max()
             for _ in range(3):
                 step = self.Kinv @ res
                 xX += step
-                res = rR - K @ xX
+                y = AX @ xX
+                res = rR - y[rs]
                 new = np.abs(res).max()
                 if not new < 0.5 * size:
                     break
                 size = new
             self.xX[:p] = xX
-            self.z = self.r - self.AX[:, :p] @ xX
+            self.z = self.r - y
         else:
             self.z = self.r.copy()
 
@@ -88,7 +91,7 @@ class _Basis:
         if not p:
             return 0.0
         v = rng.standard_normal(p)
-        return float(np.max(np.abs(self.Kinv @ (self.K() @ v) - v)))
+        return float(np.max(np.abs(self.Kinv @ (self.AX[:, :p] @ v)[self.rs[:p]] - v)))
 
     def column(self, var: int, is_w: bool) -> np.ndarray:
         """Column of C for variable ``var`` (``w_var``, ``z_var`` or the artificial)."""
@@ -310,8 +313,8 @@ def _start_from(B: _Basis, basis, factor, rng) -> bool:
     B.xpos[xs] = np.arange(p)
     B.rpos[rs] = np.arange(p)
     B.AX[:, :p] = -B.MF[:, xs]
-    if factor is not None:
-        B.Kinv = np.array(Kinv, dtype=float)
+    if factor is not None:  # a crash's own inverse is handed over, a warm start's copied
+        B.Kinv = Kinv if getattr(factor, "owned", False) else np.array(Kinv, dtype=float)
         B.recompute_values()
         if B.drift(rng) < 1e-8:
             return True

@@ -46,8 +46,10 @@ this backend carries ``K⁻¹`` of its final basis in ``Solution.factor``; for a
 same ``M`` the warm start costs O(p²) and a few pivots, no factorization.
 
 Crash start (``crash_start=True``). Without a warm start, a few block principal pivots
-(:mod:`lcpfric.backends._crash`, one LU of the basic block each) guess a starting basis; Lemke
-then pivots from it (often not at all). ``extras["crash"]`` says how it went. With
+(:mod:`lcpfric.backends._crash`: an LU of the basic block each while bases change much, then
+Schur-complement updates of its explicit inverse) guess a starting basis; Lemke then pivots
+from it (often not at all), starting from the crash's inverse of its block when it holds
+one (no factorization). ``extras["crash"]`` says how it went. With
 ``crash_start=False`` the method is Lemke's from ``w = 0``, pivot for pivot.
 
 Restarts. Lemke's method can end on a ray although a solution exists unless ``M`` is
@@ -229,20 +231,21 @@ def _systems(lcp: LCP, basis, factor, scale: bool, mixed: bool, use_crash: bool,
         full = _Scaled(lcp.M, lcp.r, np.ones(n), np.ones(n))
     system = _free_rigid_body(full, blocks) if mixed and blocks is not None and blocks.m \
         else full
-    starts = [("basis", _reduce(basis, system, blocks), None)]
+    starts = [("basis", _reduce(basis, system, blocks), None, None)]
     if basis is None and use_crash:
-        b, its, bad = crash(system, blocks)
+        b, its, bad, block = crash(system, blocks)
         extras["crash"] = dict(iterations=its, solved=bad == 0, infeasible=bad)
         if b is not None and bad <= max(8, n // 20):
-            # a near miss: Lemke from it, on a pivot budget (a far one costs more than cold)
-            starts.append(("crash", b, 20 + 4 * bad))
+            # a near miss: Lemke from it, on a pivot budget (a far one costs more than cold),
+            # with the inverse of its block when the crash holds it (no factorization)
+            starts.append(("crash", b, 20 + 4 * bad, block))
     if system is not full:
-        starts.append(("qr-crash", _crash_basis(system, blocks), None))
+        starts.append(("qr-crash", _crash_basis(system, blocks), None, None))
     tried = []
-    for label, b, budget in starts:
+    for label, b, budget, fac in starts:
         if b is not None and not any(np.array_equal(b, t) for t in tried):
             tried.append(b)
-            yield label, system, b, None, budget, None
+            yield label, system, b, fac, budget, None
     yield "cold", full, None, None, None, None
     for j in range(restarts):  # a ray proves nothing unless M is copositive-plus: other paths
         yield f"cold, covering {j + 2}", full, None, None, None, rng.uniform(1.0, 4.0, n)
@@ -274,6 +277,7 @@ def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts, restarts=0):
             break
         if cover is not None and last[2] is not Status.RAY_TERMINATION:
             break  # restarts answer a ray only (not the work limit, nor a singular basis)
+        from_factor = label == "factor"
         if cover is not None:
             dd = cover
         else:
@@ -305,7 +309,7 @@ def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts, restarts=0):
                                        status=status.value, pivots=it))
         last = (sc, B, status, msg)
         if status in (Status.SOLVED, Status.TIME_LIMIT):
-            extras["reused_factor"] = status is Status.SOLVED and fac is not None
+            extras["reused_factor"] = status is Status.SOLVED and from_factor
             break
     extras["restarted_cold"] = len(extras["attempts"]) > 1
     return sc, B, status, it_total, msg, extras
