@@ -96,16 +96,14 @@ class _Block:
 
     owned = True  # Lemke may update ``Kinv`` in place (no copy)
 
-    def __init__(self, S: np.ndarray, G: np.ndarray):
+    def __init__(self, S: np.ndarray, G: np.ndarray, updates: int = 0):
         self.xs = self.rs = S
         self.Kinv = G
+        self.updates = updates  # Schur-complement updates since the last factorization
 
     @property
     def S(self) -> np.ndarray:
         return self.xs
-
-    def copy(self) -> _Block:
-        return _Block(self.xs.copy(), self.Kinv.copy())
 
     @staticmethod
     def factor(sc: _Scaled, S: np.ndarray) -> _Block | None:
@@ -160,7 +158,7 @@ class _Block:
             H[p:, :p] = -SiV
             H[p:, p:] = Si
             G, S = H, np.concatenate([S, a])
-        return _Block(S, G)
+        return _Block(S, G, self.updates + 1)
 
 
 def _principal(M: np.ndarray, S: np.ndarray) -> np.ndarray:

@@ -240,7 +240,8 @@ def _systems(lcp: LCP, basis, factor, scale: bool, mixed: bool, use_crash: bool,
     starts = [("basis", _reduce(basis, system, blocks), None, None)]
     if basis is None and use_crash:
         b, its, bad, block = crash(system, blocks)
-        extras["crash"] = dict(iterations=its, solved=bad == 0, infeasible=bad)
+        extras["crash"] = dict(iterations=its, solved=bad == 0, infeasible=bad,
+                               updates=0 if block is None else block.updates)
         if b is not None and bad <= max(8, n // 20):
             # a near miss: Lemke from it, on a pivot budget (a far one costs more than cold),
             # with the inverse of its block when the crash holds it (no factorization)

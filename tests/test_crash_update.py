@@ -1,0 +1,79 @@
+"""The crash start's Schur-complement updates of its block's inverse (lcpfric.backends._crash):
+exact against a fresh inverse, and the answers of a solve that starts from them checked here
+from the data alone, in three sets of units."""
+
+import numpy as np
+import pytest
+
+from lcpfric import LCP, solve
+from lcpfric.backends._crash import _Block
+from lcpfric.backends._scaling import _Scaled
+
+
+def punch(k=100, mu=0.3, nu=0.3):
+    """The rigid punch on a half-plane of studies/bench_lemke.py (n = 3k), as an LCP."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "studies"))
+    from bench_lemke import punch_problem
+
+    return punch_problem(k, mu=mu, nu=nu).lcp()
+
+
+def test_update_matches_a_fresh_inverse():
+    rng = np.random.default_rng(3)
+    n = 60
+    M = rng.standard_normal((n, n)) + n * np.eye(n)
+    sc = _Scaled(np.asfortranarray(M), rng.standard_normal(n), np.ones(n), np.ones(n))
+    basis = rng.random(n) < 0.5
+    block = _Block.factor(sc, np.flatnonzero(basis))
+    for _ in range(4):  # drop some, add some
+        new = basis.copy()
+        new[rng.choice(n, 5, replace=False)] ^= True
+        block = block.moved(sc, new)
+        assert block is not None
+        S = block.S
+        assert np.array_equal(np.sort(S), np.flatnonzero(new))
+        ref = np.linalg.inv(-M[np.ix_(S, S)])
+        assert np.max(np.abs(block.Kinv - ref)) <= 1e-12 * np.max(np.abs(ref))
+        basis = new
+    assert block.updates == 4
+
+
+def test_update_refuses_a_singular_complement():
+    M = np.eye(4)
+    M[3, 3] = 0.0  # adding index 3 borders with a zero Schur complement
+    sc = _Scaled(np.asfortranarray(M), np.ones(4), np.ones(4), np.ones(4))
+    block = _Block.factor(sc, np.array([0, 1]))
+    assert block.moved(sc, np.array([True, True, False, True])) is None
+
+
+def _check(lcp, w):
+    """w ≥ 0, z = M w + r ≥ 0 and w·z ≈ 0, each relative to the data's own scale."""
+    M, r = np.asarray(lcp.M), np.asarray(lcp.r)
+    z = M @ w + r
+    zs = np.max(np.abs(M) @ np.abs(w) + np.abs(r))  # the size of z's terms
+    ws = np.max(np.abs(w))
+    assert ws > 0 and zs > 0
+    assert np.all(w >= -1e-12 * ws)
+    assert np.all(z >= -1e-9 * zs)
+    assert np.max(np.abs(w * z)) <= 1e-9 * ws * zs
+
+
+@pytest.mark.parametrize("factor", [1.0, 1e-8, 1e8])
+@pytest.mark.parametrize("k", [100, 200])
+def test_solve_from_the_updated_crash(k, factor):
+    base = punch(k)
+    lcp = base.with_rhs(factor * np.asarray(base.r))  # the layout kept: the node-wise crash
+    s = solve(lcp)
+    assert s.found
+    assert s.extras["crash"]["updates"] > 0  # the rule was exercised
+    _check(lcp, s.w)
+    # and in other units of force and length (rows and columns scaled)
+    dz = np.exp(np.linspace(-3, 3, lcp.n))
+    dw = np.exp(np.linspace(2, -2, lcp.n))
+    other = LCP(np.asarray(lcp.M) * dz[:, None] * dw[None, :], dz * np.asarray(lcp.r))
+    s2 = solve(other)
+    assert s2.found
+    _check(other, s2.w)
