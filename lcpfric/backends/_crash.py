@@ -25,6 +25,13 @@ at ``p = 570`` (the block of the punch at n = 1200): an LU 4.2 ms, the inverse 1
 not extra work: Lemke starts from the crash's basis with exactly this ``K⁻¹`` (``K =
 −M̃[W, W]``, handed over as its factor, no new factorization), which before cost an
 ``inv`` of the same block.
+
+No early stop on a cost model: a Lemke pivot from the near miss costs ~1 ms at ``p = 570``
+(the bordering ones copy ``K⁻¹``), an update 3–4.6 ms, so one more crash iteration pays if
+it removes three or four infeasibilities. Measured on the punch at n = 1200 (crash capped at
+4 … 12 iterations, whole solve, ratio to one LU of ``M``): 5.5, 4.1, 3.8, 3.9, 4.2, 2.9,
+2.5, 2.5, 2.7 (42 pivots after 5 iterations, 17 after 10): stopping early never paid, so
+the stall rule above stays.
 """
 
 from __future__ import annotations
