@@ -46,8 +46,10 @@ this backend carries ``K⁻¹`` of its final basis in ``Solution.factor``; for a
 same ``M`` the warm start costs O(p²) and a few pivots, no factorization.
 
 Crash start (``crash_start=True``). Without a warm start, a few block principal pivots
-(:mod:`lcpfric.backends._crash`, one LU of the basic block each) guess a starting basis; Lemke
-then pivots from it (often not at all). ``extras["crash"]`` says how it went. With
+(:mod:`lcpfric.backends._crash`: an LU of the basic block each while bases change much, then
+Schur-complement updates of its explicit inverse) guess a starting basis; Lemke then pivots
+from it (often not at all), starting from the crash's inverse of its block when it holds
+one (no factorization). ``extras["crash"]`` says how it went. With
 ``crash_start=False`` the method is Lemke's from ``w = 0``, pivot for pivot.
 
 Restarts. Lemke's method can end on a ray although a solution exists unless ``M`` is
@@ -94,7 +96,7 @@ from ._crash import crash
 from ._factor import LemkeFactor, warm_basis
 from ._kernel import compiled
 from ._pivoting import _run
-from ._scaling import _crash_basis, _free_rigid_body, _Scaled, normalized
+from ._scaling import _crash_basis, _free_rigid_body, _kept, _Scaled, normalized
 
 __all__ = ["solve", "LemkeFactor"]
 
@@ -252,28 +254,52 @@ def _systems(lcp: LCP, basis, factor, scale: bool, mixed: bool, use_crash: bool,
         ), _reduce(basis, fs, blocks), factor, None, None
     if scale:
         eq = lcp.pivot_units
-        full = normalized(_Scaled(eq.scaled(lcp.M), lcp.r / eq.dz, eq.dw, eq.dz), lcp)
+        full = normalized(_Scaled(_pivot_matrix(lcp, "pivot_matrix", eq.scaled, lcp.M),
+                                  lcp.r / eq.dz, eq.dw, eq.dz), lcp)
     else:
         full = _Scaled(lcp.M, lcp.r, np.ones(n), np.ones(n))
-    system = _free_rigid_body(full, blocks) if mixed and blocks is not None and blocks.m \
-        else full
-    starts = [("basis", _reduce(basis, system, blocks), None)]
+    if mixed and blocks is not None and blocks.m:
+        keep = _kept(full.n, blocks)
+        system = _free_rigid_body(full, blocks, _pivot_matrix(
+            lcp, "pivot_matrix_mixed" if scale else "mixed_matrix",
+            lambda A: np.asfortranarray(A[np.ix_(keep, keep)]), full.M))
+    else:
+        system = full
+    starts = [("basis", _reduce(basis, system, blocks), None, None)]
     if basis is None and use_crash:
-        b, its, bad = crash(system, blocks)
-        extras["crash"] = dict(iterations=its, solved=bad == 0, infeasible=bad)
+        b, its, bad, block = crash(system, blocks)
+        extras["crash"] = dict(iterations=its, solved=bad == 0, infeasible=bad,
+                               updates=0 if block is None else block.updates)
         if b is not None and bad <= max(8, n // 20):
-            # a near miss: Lemke from it, on a pivot budget (a far one costs more than cold)
-            starts.append(("crash", b, 20 + 4 * bad))
+            # a near miss: Lemke from it, on a pivot budget (a far one costs more than cold),
+            # with the inverse of its block when the crash holds it (no factorization)
+            starts.append(("crash", b, 20 + 4 * bad, block))
     if system is not full:
-        starts.append(("qr-crash", _crash_basis(system, blocks), None))
+        starts.append(("qr-crash", _crash_basis(system, blocks), None, None))
     tried = []
-    for label, b, budget in starts:
+    for label, b, budget, fac in starts:
         if b is not None and not any(np.array_equal(b, t) for t in tried):
             tried.append(b)
-            yield label, system, b, None, budget, None
+            yield label, system, b, fac, budget, None
     yield "cold", full, None, None, None, None
     for j in range(restarts):  # a ray proves nothing unless M is copositive-plus: other paths
         yield f"cold, covering {j + 2}", full, None, None, None, rng.uniform(1.0, 4.0, n)
+
+
+def _pivot_matrix(lcp: LCP, key: str, make, A: np.ndarray) -> np.ndarray:
+    """``make(A)`` (the scaled ``M̃ = D_z⁻¹ M D_w``, or its mixed reduction), computed once
+    per ``M`` and kept read-only with the LCP's other data of ``M`` (what
+    :meth:`LCP.with_rhs <lcpfric.LCP.with_rhs>` shares): another solve with the same ``M``
+    does not copy it again. It is an ``n × n`` copy in Fortran order (a transposition of the
+    C-ordered ``M``): measured 10–13 ms at n = 1200 (a third of one LU of ``M``) and
+    30–50 ms at n = 2400; the price is ``8 n²`` bytes held by the LCP (a solution's
+    :class:`LemkeFactor` holds the same matrix)."""
+    Mt = lcp._shared.get(key)
+    if Mt is None:
+        Mt = make(A)
+        Mt.setflags(write=False)
+        lcp._shared[key] = Mt
+    return Mt
 
 
 def _reduce(basis, sc: _Scaled, blocks):
@@ -302,6 +328,7 @@ def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts, restarts=0):
             break
         if cover is not None and last[2] is not Status.RAY_TERMINATION:
             break  # restarts answer a ray only (not the work limit, nor a singular basis)
+        from_factor = label == "factor"
         if cover is not None:
             dd = cover
         else:
@@ -333,7 +360,7 @@ def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts, restarts=0):
                                        status=status.value, pivots=it))
         last = (sc, B, status, msg)
         if status in (Status.SOLVED, Status.TIME_LIMIT):
-            extras["reused_factor"] = status is Status.SOLVED and fac is not None
+            extras["reused_factor"] = status is Status.SOLVED and from_factor
             break
     extras["restarted_cold"] = len(extras["attempts"]) > 1
     return sc, B, status, it_total, msg, extras
