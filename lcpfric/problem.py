@@ -67,9 +67,9 @@ _PSD_CHECK_UP_TO = 1600  # 2k: above this only the 2 × 2 principal minors are c
 def _check_flexibility(B: np.ndarray) -> None:
     """The flexibility must be positive semidefinite (a condensed elastic compliance is):
     a negative diagonal or a 2 × 2 principal minor below zero always refuses it; up to
-    2k = 1600 the smallest eigenvalue of its symmetric part is checked as well (0.45 s at 1600), and
-    refuses it below −1e-6 of the largest entry (the Siconos friction problems, printed
-    with 6 digits, reach −5.5e-8 of theirs)."""
+    2k = 1600 its symmetric part is checked as well: a smallest eigenvalue below −1e-6 of the
+    largest entry refuses it (found by a Cholesky factorization shifted by that much; the
+    Siconos friction problems, printed with 6 digits, reach −5.5e-8 of theirs)."""
     d = np.diag(B)
     scale = float(np.abs(B).max())
     if scale == 0:
@@ -85,6 +85,14 @@ def _check_flexibility(B: np.ndarray) -> None:
         raise InputError(f"B: the flexibility must be positive semidefinite, but its 2 × 2 "
                          f"principal minor at ({i}, {j}) is {minor[i, j]:g} < 0")
     if B.shape[0] <= _PSD_CHECK_UP_TO:
+        # Bs + τ I (τ the tolerance below) has a Cholesky factor iff its eigenvalues are all
+        # > −τ: a third of the flops of one eigenvalue, which is computed only to say it
+        try:
+            sla.cholesky(Bs + 1e-6 * scale * np.eye(B.shape[0]), lower=True,
+                         check_finite=False, overwrite_a=True)
+            return
+        except np.linalg.LinAlgError:
+            pass
         lam = float(sla.eigvalsh(Bs, subset_by_index=[0, 0], check_finite=False)[0])
         if lam < -1e-6 * scale:  # data printed with 6 digits are indefinite below that
             raise InputError(f"B: the flexibility must be positive semidefinite, but its "

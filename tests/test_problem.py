@@ -98,3 +98,16 @@ def test_incremental_rhs_keeps_totals():
     f = p.forces((w, z))
     np.testing.assert_allclose(f.D_n, state.gap, atol=1e-12)
     np.testing.assert_allclose(f.D_T, 0.0, atol=1e-12)
+
+
+def test_flexibility_check_refuses_indefinite_and_keeps_semidefinite():
+    """Every 2 × 2 principal minor of this B_tt-free B is ≥ 0, yet B is indefinite
+    (eigenvalue 1 − 1.8 = −0.8): only the whole-matrix check refuses it. A singular but
+    semidefinite B (a rank-one block) is accepted."""
+    Bnn = np.array([[1.0, 0.9, -0.9], [0.9, 1.0, 0.9], [-0.9, 0.9, 1.0]])
+    assert np.linalg.eigvalsh(Bnn).min() < -0.7
+    z = np.zeros((3, 3))
+    with pytest.raises(InputError, match="eigenvalue -0.8"):
+        ContactProblem(B_nn=Bnn, B_nt=z, B_tn=z, B_tt=np.eye(3), mu=0.3, beta=[0, 0, 0])
+    ones = np.ones((3, 3))
+    ContactProblem(B_nn=ones, B_nt=z, B_tn=z, B_tt=np.eye(3), mu=0.3, beta=[0, 0, 0])

@@ -17,8 +17,10 @@ of the free stiffness ordered with the internal dofs first (in a minimum-degree 
 internal nodes' graph) and the contact dofs last, with diagonal pivoting (the matrix is
 symmetric positive definite). Gaussian elimination of the internal dofs then leaves
 exactly the Schur complement in the trailing block, ``K̂ = L_cc U_cc``. This avoids the
-``2 n_c`` triangular solves of ``K_ii⁻¹ K_ic`` (slow in SuperLU's unblocked solve). The same
-factor gives ``T F_ext`` and the whole displacement field by one solve each.
+``2 n_c`` triangular solves of ``K_ii⁻¹ K_ic`` (slow in SuperLU's unblocked solve). ``B``
+comes from the trailing block by a triangular inverse and a triangular product
+(:func:`_flexibility`). The same factor gives ``T F_ext`` and the whole displacement field
+by one solve each.
 A constrained contact component has zero flexibility: its rows and columns of ``B`` are 0.
 """
 
@@ -28,9 +30,9 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.linalg import lapack
 
 from ..errors import ModelError
 from .body import Body
@@ -56,13 +58,23 @@ class Condensed:
     body: Body
     nodes: np.ndarray
     B: np.ndarray
-    K_hat: np.ndarray
     alpha: np.ndarray
     alpha_c: np.ndarray
     constrained: np.ndarray
     _order: np.ndarray  # free dofs, internal first, contact (free components) last
     _cmask: np.ndarray  # which of the contact components (rows of B) are free
     _lu: object
+
+    @cached_property
+    def K_hat(self) -> np.ndarray:
+        """The condensed stiffness on the free contact dofs (the trailing block of the
+        factorization, ``L_cc U_cc``)."""
+        n, nc = self._order.size, int(np.count_nonzero(self._cmask))
+        if not nc:
+            return np.zeros((0, 0))
+        L, U = self._lu.L[n - nc:, n - nc:], self._lu.U[n - nc:, n - nc:]
+        K = (L @ U).toarray()
+        return 0.5 * (K + K.T)
 
     @cached_property
     def local(self) -> np.ndarray:
@@ -123,6 +135,26 @@ def _node_order(body: Body, dofs: np.ndarray) -> np.ndarray:
     return dofs[np.lexsort((comp_of[dofs], rank[node_of[dofs]]))]
 
 
+def _flexibility(lu, n: int, nc: int, name: str) -> np.ndarray:
+    """``K̂⁻¹`` from the trailing block of the factorization ``K = L U`` (internal dofs
+    first, no pivoting): ``K̂ = L_cc U_cc = L_cc D L_ccᵀ`` (the matrix is symmetric, so
+    ``U = D Lᵀ``), hence ``K̂⁻¹ = Yᵀ Y`` with ``Y = D^(−1/2) L_cc⁻¹``: one triangular inverse
+    (LAPACK ``dtrtri``) and one triangular product (``dlauum``), a third of the flops of
+    forming ``K̂`` and inverting it by Cholesky."""
+    L = lu.L[n - nc:, n - nc:].toarray()
+    d = lu.U.diagonal()[n - nc:]
+    if not np.all(d > 1e-12 * np.abs(d).max()):  # a zero pivot: K̂ is singular
+        raise ModelError(f"body {name!r}: condensed stiffness is singular (a mechanism "
+                         "through the contact nodes?)")
+    X, info = lapack.dtrtri(L, lower=1, unitdiag=1, overwrite_c=1)
+    if info:
+        raise ModelError(f"body {name!r}: condensed stiffness is singular")
+    X /= np.sqrt(d)[:, None]
+    Bl, info = lapack.dlauum(X, lower=1, overwrite_c=1)  # lower triangle of Yᵀ Y
+    Bl = np.tril(Bl)
+    return Bl + np.tril(Bl, -1).T
+
+
 def condense(body: Body, nodes) -> Condensed:
     """Condense ``body`` onto the contact ``nodes`` (one sparse LU factorization)."""
     nodes = np.unique(np.asarray(nodes, int))
@@ -145,19 +177,8 @@ def condense(body: Body, nodes) -> Condensed:
                          "body free to move?") from None
     if lu is not None and not np.array_equal(lu.perm_r, np.arange(n)):
         raise ModelError(f"body {body.name!r}: stiffness not positive definite (pivoting)")
-    if nc:
-        L, U = lu.L[:, n - nc:].tocsr()[n - nc:], lu.U[:, n - nc:].tocsr()[n - nc:]
-        K_hat = L.toarray() @ U.toarray()  # the Schur complement left by the elimination
-        K_hat = 0.5 * (K_hat + K_hat.T)
-        try:
-            B_free = sla.cho_solve(sla.cho_factor(K_hat), np.eye(nc))
-        except np.linalg.LinAlgError:
-            raise ModelError(f"body {body.name!r}: condensed stiffness is singular (a "
-                             "mechanism through the contact nodes?)") from None
-        B_free = 0.5 * (B_free + B_free.T)
-    else:
-        K_hat = B_free = np.zeros((0, 0))
+    B_free = _flexibility(lu, n, nc, body.name) if nc else np.zeros((0, 0))
     B = np.zeros((cd.size, cd.size))
     B[np.ix_(cmask, cmask)] = B_free
-    return Condensed(body=body, nodes=nodes, B=B, K_hat=K_hat, alpha=alpha,
+    return Condensed(body=body, nodes=nodes, B=B, alpha=alpha,
                      alpha_c=alpha[cd], constrained=D, _order=order, _cmask=cmask, _lu=lu)

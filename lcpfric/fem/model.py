@@ -23,6 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..errors import InputError
 from ..problem import ContactProblem
@@ -216,7 +217,10 @@ class ContactModel:
 
     def flexibility(self) -> np.ndarray:
         """``B = Σ J^kᵀ B^k J^k`` (on ``Λ = (P, S_T)``)."""
-        B = sum(J.T @ self.condensed[nm].B @ J for nm, J in self.J.items())
+        B = np.zeros((2 * self.k, 2 * self.k))
+        for nm, J in self.J.items():  # J is a signed selection: two entries per column
+            Js = sp.csr_array(J)
+            B += Js.T @ (Js.T @ self.condensed[nm].B).T  # Jᵀ B J with B symmetric
         return 0.5 * (B + B.T)
 
     def rigid_maps(self) -> np.ndarray:
