@@ -26,10 +26,12 @@ The command line runs the studies of the ``studies/`` directory: ``lcpfric study
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import json
 import math
+import os
 import sys
 import time
 import traceback
@@ -40,10 +42,11 @@ from pathlib import Path
 from .errors import InputError
 from .optional import check, require
 
-__all__ = ["Study", "StudyResult", "run_study", "case_id", "load_study", "study_names"]
+__all__ = ["Study", "StudyResult", "run_study", "case_id", "load_study", "study_names",
+           "machine", "machines", "progress_line"]
 
 EXECUTORS = ("serial", "processes", "dask")
-_RESERVED = ("case", "status", "error", "seconds")
+_RESERVED = ("case", "status", "error", "seconds", "machine")
 
 
 @dataclass(frozen=True)
@@ -136,9 +139,48 @@ def _rows(case, rows, status, error, seconds):
     cid = case_id(case)
     out = []
     for r in rows:
-        row = {"case": cid, **case, **r, "status": status, "error": error, "seconds": seconds}
+        row = {"case": cid, **case, **r, "status": status, "error": error, "seconds": seconds,
+               "machine": machine()}
         out.append({k: _jsonable(v) for k, v in row.items()})
     return out
+
+
+@functools.cache
+def machine() -> str:
+    """The versions and the processor a case ran with (recorded in each row, so that a
+    report rebuilt from the table says what it was measured on, not what rebuilt it)."""
+    import platform
+
+    import numpy
+    import scipy
+
+    from . import __version__
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            names = [ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")]
+        cpu = names[0] if names else cpu
+    except OSError:
+        pass
+    return (f"lcpfric {__version__}, numpy {numpy.__version__}, scipy {scipy.__version__}, "
+            f"Python {platform.python_version()}; {cpu}, {os.cpu_count()} cores")
+
+
+def machines(df) -> str:
+    """What the rows of ``df`` ran on (:func:`machine`), for a report's header: one line,
+    or one per distinct setting with its count of cases; rows from before it was recorded
+    are counted as not recorded."""
+    if not len(df):
+        return "no cases on record"
+    col = df["machine"] if "machine" in df else None
+    per = {}
+    for cid, m in zip(df["case"], col if col is not None else [None] * len(df), strict=True):
+        per.setdefault(m if isinstance(m, str) and m else "not recorded", set()).add(cid)
+    if len(per) == 1:
+        return f"Run with {next(iter(per))}."
+    return "Run with: " + "; ".join(f"{m} ({len(c)} cases)" for m, c in
+                                    sorted(per.items(), key=lambda kv: -len(kv[1]))) + "."
 
 
 def _lost(case, exc) -> list[dict]:
@@ -165,7 +207,7 @@ def _read_journal(path: Path) -> list[dict]:
 def _default_report(study: Study, df) -> str:
     n_ok = df.loc[df.status == "ok", "case"].nunique() if len(df) else 0
     failed = df[df.status == "failed"] if len(df) else df
-    lines = [f"# Study {study.name}", "", study.description, "",
+    lines = [f"# Study {study.name}", "", study.description, "", machines(df), "",
              f"{n_ok} cases ok, {failed.case.nunique() if len(failed) else 0} failed."]
     if len(failed):
         lines += ["", "| case | error |", "|---|---|"]
@@ -248,6 +290,7 @@ def run_study(study: Study, out, *, executor: str = "serial", workers: int | Non
         if cut:  # the last line was cut short by an interruption: start a new one
             with journal.open("a") as fh:
                 fh.write("\n")
+    t_start = time.perf_counter()
     with journal.open("a") as fh:
         for rows in _execute(study.run, todo, executor, workers or 2, scheduler, time_limit):
             for r in rows:
@@ -257,7 +300,8 @@ def run_study(study: Study, out, *, executor: str = "serial", workers: int | Non
             r0 = rows[0]
             if r0["status"] == "failed":
                 failures.append(r0)
-            say(f"  [{ran}/{len(todo)}] case {r0['case']}: {r0['status']}"
+            say(progress_line(ran, len(todo), len(failures), time.perf_counter() - t_start)
+                + f" case {r0['case']}: {r0['status']}"
                 + (f" ({r0['error']})" if r0["error"] else f" in {r0['seconds']:.2f} s"))
     df = pd.DataFrame(_read_journal(journal))  # every case on record, this grid's or not
     csv = out / f"{study.name}.csv"
@@ -265,6 +309,28 @@ def run_study(study: Study, out, *, executor: str = "serial", workers: int | Non
     md = out / f"{study.name}.md"
     md.write_text((study.report or (lambda d: _default_report(study, d)))(df))
     return StudyResult(df, ran, skipped, failures, journal, csv, md)
+
+
+def progress_line(done: int, total: int, failed: int, elapsed: float, width: int = 20) -> str:
+    """``[#####···············]  5/20 cases, 1 failed, 12 s, about 36 s left``: the bar of a
+    running study (the time left extrapolated from the mean time per case so far).
+
+    >>> progress_line(5, 20, 1, 12.0)
+    '[#####...............]  5/20 cases, 1 failed, 12 s, about 36 s left'
+    """
+    filled = round(width * done / total) if total else width
+    left = elapsed / done * (total - done) if done else math.nan
+    eta = "" if done == total or not math.isfinite(left) else f", about {_duration(left)} left"
+    return (f"[{'#' * filled}{'.' * (width - filled)}] {done:>{len(str(total))}}/{total} cases"
+            f", {failed} failed, {_duration(elapsed)}{eta}")
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
 
 
 def _rewrite(path: Path, rows: list[dict]) -> None:

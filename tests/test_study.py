@@ -190,3 +190,24 @@ def test_bad_cases(tmp_path):
     res = run_study(Study("e", [dict(x=1)], lambda c: dict(x=3)), tmp_path,
                     progress=lambda s: None)
     assert "the case's own" in res.table.error.iloc[0]
+
+
+def test_progress_bar_and_what_each_case_ran_on(tmp_path):
+    """Each finished case prints the bar with its count; every row records the versions and
+    the processor (read back from the table, so a report rebuilt elsewhere keeps them)."""
+    import numpy
+    import pandas as pd
+
+    from lcpfric.study import machines
+
+    lines = []
+    res = run_study(Study("sq", CASES, square), tmp_path, progress=lines.append)
+    bars = [ln for ln in lines if ln.startswith("[")]
+    assert [b.split("]")[1].split("/")[0].strip() for b in bars] == ["1", "2", "3", "4", "5"]
+    assert bars[-1].startswith("[" + "#" * 20 + "]") and "left" not in bars[-1]
+    df = res.table
+    assert df.machine.nunique() == 1 and f"numpy {numpy.__version__}" in df.machine[0]
+    assert machines(df) == f"Run with {df.machine[0]}." and machines(df) in \
+        res.report.read_text()
+    old = pd.DataFrame(dict(case=["a", "b"], machine=[None, "x 1"]))
+    assert machines(old) == "Run with: not recorded (1 cases); x 1 (1 cases)."
