@@ -1,0 +1,151 @@
+"""The fixed cost of one ``lcpfric.solve(lcp)`` (Lemke) on tiny problems, certificate included.
+
+Run: ``python studies/bench_tiny.py [--repeat 7] [--number 200] [--out DIR]``: prints the
+table; with ``--out`` also writes ``DIR/bench_tiny.md``.
+
+Problems: the Siconos fc2d problems of n = 6, 18 and 33 (``tests/data/siconos``), the punch
+of :mod:`bench_lemke` with k = 2 … 7 and 20 nodes (n = 3k) and small random LCPs (a
+positive definite ``M``, so that a solution exists and is unique). Every call solves the same
+:class:`~lcpfric.LCP` object, as a caller re-solving one problem does: the scales of ``M``
+(:attr:`LCP.equilibration <lcpfric.LCP.equilibration>`), computed once per ``M``, are not
+counted (the column "fresh" gives a call on a new ``LCP`` of the same data, the scales
+included).
+
+Columns: µs per call (the best of ``--repeat`` means over ``--number`` calls), of which in
+the pivoting (``lcpfric.backends._pivoting._run``, what a compiled kernel replaces) and
+outside it; and, as baselines measured in the same run, one ``scipy.linalg.lu_factor`` of
+the same ``M`` and the least work a certified answer needs in Python (``z = M w + r`` and
+one residual, ``max |min(w, z)|``), with the solve's time as a ratio to each. One BLAS
+thread throughout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+import timeit
+
+import numpy as np
+import scipy
+import scipy.linalg as sla
+from bench_lemke import punch_problem
+from benchtools import out_option, report
+
+import lcpfric
+from lcpfric import LCP
+from lcpfric.backends import lemke
+from lcpfric.io import data_dir, read_siconos
+from lcpfric.threads import blas_limit
+
+SICONOS = ("FC2D_SliderCrankLagrangian00000", "FrictionContactProblem00394",
+           "FrictionContactProblem00031")
+PUNCH = (2, 3, 4, 5, 6, 7, 20)
+RANDOM = (6, 12, 18)
+
+
+def random_lcp(n: int, seed: int = 0) -> LCP:
+    """A random LCP with a positive definite (non-symmetric) ``M`` and a mixed-sign ``r``."""
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((n, n))
+    S = rng.standard_normal((n, n))
+    M = A @ A.T / n + 0.1 * np.eye(n) + 0.3 * (S - S.T)
+    return LCP(M, rng.standard_normal(n), name=f"random n={n}")
+
+
+def problems():
+    out = []
+    for stem in SICONOS:
+        f = data_dir() / "fc2d" / f"{stem}.dat"
+        if f.is_file():
+            out.append((stem, read_siconos(f).lcp()))
+    out += [(f"punch k={k}", punch_problem(k).lcp()) for k in PUNCH]
+    out += [(f"random n={n}", random_lcp(n)) for n in RANDOM]
+    return out
+
+
+def per_call(fn, number: int, repeat: int) -> float:
+    """Seconds per call: the best of ``repeat`` means over ``number`` calls."""
+    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number
+
+
+class _Pivoting:
+    """Time spent in the backend's pivoting runs (a wrapper around ``lemke._run``)."""
+
+    def __init__(self):
+        self.total = 0.0
+        self.inner = lemke._run
+
+    def __call__(self, *args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return self.inner(*args, **kwargs)
+        finally:
+            self.total += time.perf_counter() - t0
+
+
+def measure(name: str, lcp: LCP, number: int, repeat: int) -> dict:
+    sol = lcpfric.solve(lcp)
+    n = lcp.n
+    w = np.asarray(sol.w)
+    M, r = lcp.M, lcp.r
+
+    def minimal():
+        z = M @ w + r
+        return float(np.abs(np.minimum(w, z)).max())
+
+    lu = per_call(lambda: sla.lu_factor(M, check_finite=False), number, repeat)
+    least = per_call(minimal, number, repeat)
+    call = per_call(lambda: lcpfric.solve(lcp), number, repeat)
+    fresh = per_call(lambda: lcpfric.solve(LCP(M, r, layout=lcp.layout)), max(1, number // 4),
+                     repeat)
+    probe = _Pivoting()
+    lemke._run = probe
+    try:
+        t0 = time.perf_counter()
+        for _ in range(number):
+            lcpfric.solve(lcp)
+        whole = time.perf_counter() - t0
+    finally:
+        lemke._run = probe.inner
+    share = probe.total / whole  # of the time in the pivoting, measured on its own loop
+    return dict(problem=name, n=n, pivots=int(sol.iterations), found=bool(sol.found),
+                start=sol.extras["attempts"][-1]["start"] if sol.extras.get("attempts") else "",
+                us=call * 1e6, pivot_us=call * share * 1e6, outside_us=call * (1 - share) * 1e6,
+                fresh_us=fresh * 1e6, lu_us=lu * 1e6, least_us=least * 1e6)
+
+
+def table(rows) -> str:
+    head = ("| problem | n | start | pivots | found | µs per solve | in pivoting | outside | "
+            "fresh LCP µs | LU µs | least µs | solve / LU | solve / least |")
+    lines = [head, "|" + "---|" * 13]
+    for r in rows:
+        lines.append(
+            f"| {r['problem']} | {r['n']} | {r['start']} | {r['pivots']} | {r['found']} "
+            f"| {r['us']:.0f} | {r['pivot_us']:.0f} | {r['outside_us']:.0f} "
+            f"| {r['fresh_us']:.0f} | {r['lu_us']:.1f} | {r['least_us']:.1f} "
+            f"| {r['us'] / r['lu_us']:.0f} | {r['us'] / r['least_us']:.0f} |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--number", type=int, default=200)
+    out_option(ap)
+    args = ap.parse_args(argv)
+    with blas_limit(1):
+        rows = [measure(name, lcp, args.number, args.repeat) for name, lcp in problems()]
+    text = (
+        "# The fixed cost of one Lemke solve on tiny problems (same run)\n\n"
+        f"numpy {np.__version__}, scipy {scipy.__version__}, Python "
+        f"{platform.python_version()}, {platform.machine()}, one BLAS thread; best of "
+        f"{args.repeat} means over {args.number} calls\n\n" + table(rows) + "\n\n"
+        "\"in pivoting\": the share of the time spent in `_pivoting._run`; \"outside\": the "
+        "rest (registry, scalings, crash start, certificate, results). \"least\": `M @ w + r` "
+        "and one residual in Python. Goal: under 50 µs per solve for n ≤ 20.\n")
+    return report(text, args.out, "bench_tiny.md")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
