@@ -88,6 +88,12 @@ def problem_scales(eq, r: np.ndarray, w: np.ndarray | None = None,
     """The problem's scales for the data ``r`` and the claimed solution ``w`` (module
     docstring); ``level`` replaces the data's level (:func:`lcpfric.scaling.rhs_level`)."""
     lvl = rhs_level(eq, r) if level is None else level
+    if eq.n_comp == 1:  # the same values as below, without the per-component indexing
+        size = float(lvl[0])
+        if w is not None:
+            lo = float(_SOLUTION_BELOW_DATA * lvl[0])
+            size = min(max(float(np.maximum.reduce(np.abs(w / eq.dw))), lo), size)
+        return Scales(size * eq.dz, size * eq.dw)
     if w is not None:
         lvl = np.clip(solution_level(eq, w), _SOLUTION_BELOW_DATA * lvl, lvl)
     return Scales(lvl[eq.row_comp] * eq.dz, lvl[eq.col_comp] * eq.dw)
@@ -171,6 +177,8 @@ class Residuals:
 
 def _ratio(a: np.ndarray, scale: np.ndarray) -> np.ndarray:
     """``a / scale`` with ``0 / 0 = 0`` and ``x / 0 = ±inf``."""
+    if np.minimum.reduce(scale, axis=None) > 0.0:  # the common case: every scale positive
+        return a / scale
     out = np.zeros(np.shape(a))
     ok = np.asarray(scale) > 0
     np.divide(a, scale, out=out, where=ok)
@@ -197,16 +205,17 @@ def _measures(w, z, zc, Z, scales: Scales, effect, above: float = 0.0):
     ``above`` the values are then bounds, exact above it."""
     zrel = _ratio(z, Z)
     wabs = _ratio(np.abs(w), scales.w_floor)
-    J = np.flatnonzero((wabs > above) & ((w < 0) | (zrel > above)))
-    wrel = np.where(w < 0, -wabs, wabs)
+    neg = np.less(w, 0.0)
+    J = ((wabs > above) & (neg | (zrel > above))).nonzero()[0]
+    wrel = np.where(neg, -wabs, wabs)
     if J.size:
         e = effect(J)
         wrel[J] = np.sign(w[J]) * np.minimum(wabs[J], e)
-    w_neg = float(max(0.0, -wrel.min(initial=0.0)))
-    z_neg = float(max(0.0, -zrel.min(initial=0.0)))
-    both = (wrel > 0) & (zrel > 0)
-    comp = float(np.minimum(wrel[both], zrel[both]).max(initial=0.0))
-    cons = 0.0 if zc is z else float(_ratio(np.abs(z - zc), Z).max(initial=0.0))
+    w_neg = max(0.0, -float(wrel.min()))
+    z_neg = max(0.0, -float(zrel.min()))
+    # a pair where one of the two is ≤ 0 has min(wrel, zrel) ≤ 0: only both-positive count
+    comp = max(0.0, float(np.minimum(wrel, zrel).max()))
+    cons = 0.0 if zc is z else max(0.0, float(_ratio(np.abs(z - zc), Z).max()))
     return w_neg, z_neg, comp, cons
 
 
@@ -245,13 +254,15 @@ def passes(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z, tol: float) -> bo
     return check(M, r, eq, w, z, tol)[0]
 
 
-def check(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z, tol: float):
-    """``(passes, M w + r)``: :func:`passes` and the ``z`` it computed on the way."""
+def check(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z, tol: float,
+          level: np.ndarray | None = None):
+    """``(passes, M w + r)``: :func:`passes` and the ``z`` it computed on the way
+    (``level``: :func:`lcpfric.scaling.rhs_level` of ``r``, when the caller has it)."""
     zc = M @ w + r
     z = zc if z is None else z
-    if not (np.all(np.isfinite(w)) and np.all(np.isfinite(z))):
+    if not (np.isfinite(w).all() and np.isfinite(z).all()):
         return False, zc
-    scales = problem_scales(eq, r, w)
+    scales = problem_scales(eq, r, w, level)
     Zlo = np.maximum(scales.z_floor, np.abs(zc - r) + np.abs(r))
     bound = _measures(w, z, zc, Zlo, scales,
                       lambda J: _effect(np.abs(M[:, J]), w[J], Zlo), above=tol)

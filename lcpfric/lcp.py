@@ -16,7 +16,7 @@ from . import certificate
 from .certificate import Residuals, Scales, problem_scales
 from .errors import InputError
 from .layout import Layout
-from .scaling import Equilibration, equilibrate, lcp_components, max_normalized
+from .scaling import Equilibration, equilibrate, lcp_components, max_normalized, rhs_level
 
 __all__ = ["LCP", "Layout", "Residuals", "as_matrix", "as_vector"]
 
@@ -113,6 +113,7 @@ class LCP:
         object.__setattr__(self, "M", M)
         object.__setattr__(self, "r", r)
         object.__setattr__(self, "_shared", {})  # what depends on M only (with_rhs shares it)
+        object.__setattr__(self, "_own", {})  # what depends on r too (the certificate's)
 
     @property
     def n(self) -> int:
@@ -124,7 +125,7 @@ class LCP:
         new = object.__new__(LCP)
         for name, value in (("M", self.M), ("r", as_vector("r", r, self.n)),
                             ("layout", self.layout), ("name", self.name),
-                            ("_shared", self._shared)):
+                            ("_shared", self._shared), ("_own", {})):
             object.__setattr__(new, name, value)
         return new
 
@@ -207,9 +208,27 @@ class LCP:
         return self.check(w, z, tol)[0]
 
     def check(self, w, z=None, tol: float = 1e-10) -> tuple[bool, np.ndarray]:
-        """``(passes(w, z, tol), M w + r)``: the decision and the ``z`` it computed."""
+        """``(passes(w, z, tol), M w + r)``: the decision and the ``z`` it computed.
+
+        The last ``w`` that passed (with ``z = M w + r``) is remembered, with its ``tol``:
+        the same ``w`` (bit for bit) passes at any ``tol`` at least as large (every measure
+        is at most the smallest ``tol`` it passed), so the decision is not computed again,
+        e.g. by the registry after the backend's own check of its answer."""
         w, z = self._wz(w, z)
-        return certificate.check(self.M, self.r, self.units, w, z, tol)
+        units = self.units
+        own = self.__dict__.setdefault("_own", {})  # (an LCP unpickled from before it)
+        if z is None:
+            last = own.get("passed")
+            if (last is not None and tol >= last[1] and last[3] is units
+                    and last[0] == w.tobytes()):
+                return True, last[2].copy()
+        level = own.get("level")
+        if level is None or level[0] is not units:
+            level = own["level"] = (units, rhs_level(units, self.r))
+        ok, zc = certificate.check(self.M, self.r, units, w, z, tol, level[1])
+        if ok and z is None:
+            own["passed"] = (w.tobytes(), tol, zc.copy(), units)
+        return ok, zc
 
     def basis_matrix(self, basis) -> np.ndarray:
         """The basis matrix ``C`` of a complementary basis (``basis[i]``: ``w_i`` is basic).

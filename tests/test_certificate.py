@@ -109,6 +109,29 @@ def test_fast_decision_equals_the_exact_one(seed):
                 assert lcp.passes(w, z, tol) == exact.passes(tol), (kind, tol)
 
 
+def test_remembered_pass_is_the_decision_itself():
+    # the last w that passed is not judged again at a tol at least as large; any other w,
+    # a smaller tol or a given z is judged afresh, and the z handed back is a copy
+    prob = random_friction_problem(4, 0.3, seed=3)
+    lcp = prob.lcp()
+    sol = solve(lcp)
+    w = np.array(sol.w)
+    ok, z = lcp.check(w, None, 1e-12)
+    assert ok and np.array_equal(z, lcp.M @ w + lcp.r)
+    z[:] = -1.0  # the caller's copy
+    ok2, z2 = lcp.check(w, None, 1e-10)
+    assert ok2 and np.array_equal(z2, lcp.M @ w + lcp.r)
+    bad = w.copy()
+    bad[np.argmax(z2)] = 1e-7 * np.abs(w).max()  # w > 0 against z > 0: passes at 1e-4 only
+    exact = lcp.residuals(bad).relative
+    assert 1e-10 < exact < 1e-4
+    assert lcp.check(bad, None, 1e-4)[0]
+    assert not lcp.check(bad, None, 1e-10)[0]  # below the remembered tol: judged again
+    assert not lcp.check(bad, lcp.M @ bad + lcp.r, 1e-10)[0]
+    assert lcp.check(bad, None, exact * 1.001)[0] and not lcp.check(bad, None, exact * 0.999)[0]
+    assert lcp.with_rhs(lcp.r).check(w, None, 1e-10)[0]  # a new LCP remembers nothing
+
+
 def test_contact_conditions_name_what_is_violated():
     prob = springs.two_nodes(mu=0.3)
     lcp = prob.lcp()
