@@ -29,20 +29,22 @@ class _Scaled:
         return self.r.shape[0]
 
 
-def _free_rigid_body(sc: _Scaled, blocks) -> _Scaled:
+def _free_rigid_body(sc: _Scaled, blocks, M: np.ndarray | None = None) -> _Scaled:
     """The mixed LCP of (43): ``q`` free and ``V = 0`` as equations.
 
     The ``q−`` columns are the negatives of the ``q+`` columns and the ``V−`` rows of the
     ``V+`` rows, so dropping them and letting ``q = q+`` take either sign loses nothing; it
     removes the degeneracy that (43) has by construction (``V± = 0`` at every solution, two
-    opposite columns), on which a pivoting method is at the mercy of rounding.
+    opposite columns), on which a pivoting method is at the mercy of rounding. ``M``: the
+    reduced matrix, when the caller has it already.
     """
     n = sc.n
     keep = np.setdiff1d(np.arange(n), np.arange(n)[blocks.q_minus])
     free = np.zeros(keep.size, dtype=bool)
     free[blocks.q_plus] = True
-    return _Scaled(np.asfortranarray(sc.M[np.ix_(keep, keep)]), sc.r[keep], sc.dw[keep],
-                   sc.dz[keep], keep, free)
+    if M is None:
+        M = np.asfortranarray(sc.M[np.ix_(keep, keep)])
+    return _Scaled(M, sc.r[keep], sc.dw[keep], sc.dz[keep], keep, free)
 
 
 def _crash_basis(sc: _Scaled, blocks) -> np.ndarray | None:

@@ -70,6 +70,7 @@ pivot and between starts).
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 
@@ -121,7 +122,7 @@ def solve(
     if d is not None and (d.shape != (n,) or not np.all(d > 0) or not np.all(np.isfinite(d))):
         raise InputError(f"covering: expected {n} positive finite entries")
     basis, factor = warm_basis(lcp, warm_start)
-    rng = np.random.default_rng(seed)
+    rng = _LazyRng(seed)
     opts = dict(cap_iter=cap_iter, check_every=check_every, refactor_tol=refactor_tol,
                 pivot_tol=pivot_tol, rng=rng, tol=tol, art_rule=artificial_leaves_on_tie,
                 deadline=t0 + time_limit)
@@ -210,6 +211,71 @@ def _by_parts(lcp: LCP, parts, t0, opts, options):
                          basis=basis if solved else None, extras=extras, message=msg)
 
 
+@functools.lru_cache(maxsize=64)
+def _seed_sequence(seed: int) -> np.random.SeedSequence:
+    return np.random.SeedSequence(seed)
+
+
+class _LazyRng:
+    """``np.random.default_rng(seed)``, made when first used (a run that never measures its
+    drift, nor restarts, needs none; making one costs 15 µs): the same stream."""
+
+    __slots__ = ("_seed", "_gen")
+
+    def __init__(self, seed):
+        self._seed, self._gen = seed, None
+
+    def __getattr__(self, name):
+        if self._gen is None:
+            seed = self._seed
+            self._gen = (np.random.Generator(np.random.PCG64(_seed_sequence(seed)))
+                         if isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0
+                         else np.random.default_rng(seed))
+        return getattr(self._gen, name)
+
+
+def _frozen(sc: _Scaled) -> _Scaled:
+    for a in (sc.M, sc.r, sc.dw, sc.dz, sc.keep, sc.free):
+        if a is not None:
+            a.setflags(write=False)
+    return sc
+
+
+def _pivot_systems(lcp: LCP, scale: bool, mixed: bool):
+    """``(full, system)``: the LCP in the units it is pivoted in and, with rigid-body
+    unknowns, the mixed one (:func:`_free_rigid_body`); kept with the LCP (read-only), the
+    scaled matrices with its ``M`` (every LCP of :meth:`~lcpfric.LCP.with_rhs` shares
+    them)."""
+    blocks = lcp.layout
+    own = lcp.__dict__.setdefault("_own", {})
+    key = ("lemke systems", scale, mixed)
+    pu = lcp.pivot_units if scale else None
+    hit = own.get(key)
+    if hit is not None and hit[0] is pu:
+        return hit[1], hit[2]
+    n = lcp.n
+    if scale:
+        shared = lcp._shared.get("lemke scaled M")
+        if shared is None or shared[0] is not pu:
+            Ms = pu.scaled(lcp.M)
+            Ms.setflags(write=False)
+            shared = lcp._shared["lemke scaled M"] = (pu, Ms, {})
+        full = _frozen(normalized(_Scaled(shared[1], lcp.r / pu.dz, pu.dw, pu.dz), lcp))
+    else:
+        shared = None
+        full = _frozen(_Scaled(lcp.M, lcp.r, np.ones(n), np.ones(n)))
+    if mixed and blocks is not None and blocks.m:
+        reduced = shared[2].get("mixed") if shared is not None else None
+        system = _free_rigid_body(full, blocks, reduced)
+        if shared is not None:
+            shared[2]["mixed"] = system.M
+        system = _frozen(system)
+    else:
+        system = full
+    own[key] = (pu, full, system)
+    return full, system
+
+
 def _systems(lcp: LCP, basis, factor, scale: bool, mixed: bool, use_crash: bool, extras,
              restarts: int = 0, rng=None):
     """(label, scaled system, starting basis, factor, pivot budget, covering) to try in
@@ -222,13 +288,7 @@ def _systems(lcp: LCP, basis, factor, scale: bool, mixed: bool, use_crash: bool,
         yield "factor", normalized(
             _Scaled(fs.M, lcp.r[keep] / fs.dz, fs.dw, fs.dz, fs.keep, fs.free), lcp
         ), _reduce(basis, fs, blocks), factor, None, None
-    if scale:
-        eq = lcp.pivot_units
-        full = normalized(_Scaled(eq.scaled(lcp.M), lcp.r / eq.dz, eq.dw, eq.dz), lcp)
-    else:
-        full = _Scaled(lcp.M, lcp.r, np.ones(n), np.ones(n))
-    system = _free_rigid_body(full, blocks) if mixed and blocks is not None and blocks.m \
-        else full
+    full, system = _pivot_systems(lcp, scale, mixed)
     starts = [("basis", _reduce(basis, system, blocks), None)]
     if basis is None and use_crash:
         b, its, bad = crash(system, blocks)
@@ -236,10 +296,12 @@ def _systems(lcp: LCP, basis, factor, scale: bool, mixed: bool, use_crash: bool,
         if b is not None and bad <= max(8, n // 20):
             # a near miss: Lemke from it, on a pivot budget (a far one costs more than cold)
             starts.append(("crash", b, 20 + 4 * bad))
-    if system is not full:
-        starts.append(("qr-crash", _crash_basis(system, blocks), None))
+    if system is not full:  # computed only if the starts before it fail
+        starts.append(("qr-crash", lambda: _crash_basis(system, blocks), None))
     tried = []
     for label, b, budget in starts:
+        if callable(b):
+            b = b()
         if b is not None and not any(np.array_equal(b, t) for t in tried):
             tried.append(b)
             yield label, system, b, None, budget, None
