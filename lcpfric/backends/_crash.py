@@ -16,10 +16,8 @@ when the number of infeasible variables has not decreased for three iterations.
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
-import scipy.linalg as sla
+from scipy.linalg.lapack import dgetrf, dgetrs
 
 from ..layout import BITS, OPEN_Z, ORDER, Layout, NodeStatus
 from ._scaling import _Scaled
@@ -69,18 +67,22 @@ def _update(status: np.ndarray, open_z: np.ndarray, w: np.ndarray, z: np.ndarray
 
 
 def _solve_basis(sc: _Scaled, basis: np.ndarray):
-    """(w, z) of a complementary basis, or None if it is singular."""
-    W = np.flatnonzero(basis)
+    """(w, z) of a complementary basis, or None if it is singular (an exactly zero pivot of
+    its LU: what ``scipy.linalg.lu_factor`` warns of; LAPACK called directly, as it does,
+    without its wrappers' checks and a warnings filter: 20 µs a call on a tiny basis)."""
+    W = basis.nonzero()[0]
     w = np.zeros(sc.n)
     z = sc.r.copy()
     if W.size:
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("error", sla.LinAlgWarning)
-                lu = sla.lu_factor(-sc.M[np.ix_(W, W)], check_finite=False)
-            w[W] = sla.lu_solve(lu, sc.r[W], check_finite=False)
-        except (np.linalg.LinAlgError, sla.LinAlgWarning, ValueError):
+        A = sc.M.T[np.ix_(W, W)].T  # M[W, W], in Fortran order (LAPACK's, no copy)
+        np.negative(A, out=A)
+        lu, piv, info = dgetrf(A, overwrite_a=True)
+        if info != 0:
             return None
+        x, info = dgetrs(lu, piv, sc.r[W], overwrite_b=True)
+        if info != 0:
+            return None
+        w[W] = x
         z += sc.M[:, W] @ w[W]
         z[W] = 0.0
     return w, z
