@@ -184,3 +184,21 @@ def test_factor_solves_with_the_final_basis(m):
         x = np.linalg.solve(C, v)
         # two solves of a well-conditioned basis (cond ~1e2): agreement to ~1e-13
         np.testing.assert_allclose(s.factor.solve(v), x, atol=1e-12 * max(1, abs(x).max()))
+
+
+def test_crash_update_by_table_is_the_rule():
+    """The crash start's node update by table (_crash._update_fast) sends every node where
+    the rule (_crash._update) does, NaN and infinite values included."""
+    from lcpfric.backends import _crash
+    from lcpfric.layout import Layout
+
+    rng = np.random.default_rng(7)
+    values = np.array([-1.0, -1e-13, -0.0, 0.0, 1e-13, 1.0, np.nan, -np.inf, np.inf])
+    for _ in range(500):
+        k = int(rng.integers(1, 10))
+        lay = Layout(k, int(rng.integers(0, 3)))
+        w, z = rng.choice(values, lay.n), rng.choice(values, lay.n)
+        status, open_z = rng.integers(0, 4, k), rng.random(k) < 0.5
+        a = _crash._update(status, open_z, w, z, lay, 1e-12)
+        b = _crash._update_fast(status, open_z, w, z, lay, 1e-12)
+        assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])

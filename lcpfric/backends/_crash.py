@@ -66,6 +66,48 @@ def _update(status: np.ndarray, open_z: np.ndarray, w: np.ndarray, z: np.ndarray
     return new, new_z
 
 
+# _update as one table lookup per node (3 µs instead of 25 on a tiny problem): the index packs
+# a node's status, its open basis and the signs _update looks at (both P < −eps and
+# P ≥ −eps, and so for D_n, so that a NaN goes where _update sends it); the table is made by
+# _update itself, on one node per index
+_SIGNS = 8  # w: P <, P ≥, T+ <, D_T− <; z: D_n <, D_n ≥, D_T+ <, T− < (each against −eps)
+_WEIGHTS = 1 << np.arange(_SIGNS)[::-1]
+
+
+def _table():
+    idx = np.arange(len(ORDER) * 2 << _SIGNS)
+    bit = [(idx >> (_SIGNS - 1 - j)) & 1 for j in range(_SIGNS)]
+
+    def value(lt, ge=None):  # −1 below −eps, +1 at or above it, NaN for neither
+        ge = 1 - lt if ge is None else ge
+        return np.where(lt & ~ge, -1.0, np.where(ge & ~lt, 1.0, np.nan))
+
+    w = np.concatenate([value(bit[0], bit[1]), value(bit[2]), value(bit[3])])
+    z = np.concatenate([value(bit[4], bit[5]), value(bit[6]), value(bit[7])])
+    k = idx.size
+    lay = Layout(k)
+    status, open_z = idx >> (_SIGNS + 1), ((idx >> _SIGNS) & 1).astype(bool)
+    new, new_z = _update(status, open_z, w, z, lay, 0.5)
+    return new, new_z
+
+
+def _update_fast(status, open_z, w, z, layout: Layout, eps: float):
+    """:func:`_update`, by table."""
+    W, Z = layout.by_pair(w), layout.by_pair(z)
+    signs = np.empty((_SIGNS, layout.k), dtype=np.int64)
+    signs[0] = W[0] < -eps
+    signs[1] = W[0] >= -eps
+    signs[2:4] = W[1:] < -eps
+    signs[4] = Z[0] < -eps
+    signs[5] = Z[0] >= -eps
+    signs[6:] = Z[1:] < -eps
+    idx = _WEIGHTS @ signs + ((status << 1 | open_z) << _SIGNS)
+    return _NEW[idx], _NEW_Z[idx]
+
+
+_NEW, _NEW_Z = _table()
+
+
 def _solve_basis(sc: _Scaled, basis: np.ndarray):
     """(w, z) of a complementary basis, or None if it is singular (an exactly zero pivot of
     its LU: what ``scipy.linalg.lu_factor`` warns of; LAPACK called directly, as it does,
@@ -74,7 +116,7 @@ def _solve_basis(sc: _Scaled, basis: np.ndarray):
     w = np.zeros(sc.n)
     z = sc.r.copy()
     if W.size:
-        A = sc.M.T[np.ix_(W, W)].T  # M[W, W], in Fortran order (LAPACK's, no copy)
+        A = sc.M.T[W[:, None], W].T  # M[W, W], in Fortran order (LAPACK's, no copy)
         np.negative(A, out=A)
         lu, piv, info = dgetrf(A, overwrite_a=True)
         if info != 0:
@@ -93,6 +135,7 @@ def crash(sc: _Scaled, layout: Layout | None, *, iters: int = 12,
     """(basis, iterations, infeasible): the best basis found and how many of its basic
     values are negative (0: it is a solution)."""
     free = sc.free if sc.free is not None else np.zeros(sc.n, dtype=bool)
+    bounded = ~free
     eps = tol * max(1.0, float(np.abs(sc.r).max()))
     structured = layout is not None and layout.k
     if structured:
@@ -107,7 +150,7 @@ def crash(sc: _Scaled, layout: Layout | None, *, iters: int = 12,
         if wz is None:
             return best, it, best_count
         w, z = wz
-        count = int(np.count_nonzero((w < -eps) & ~free) + np.count_nonzero(z < -eps))
+        count = int(np.count_nonzero((w < -eps) & bounded) + np.count_nonzero(z < -eps))
         if count < best_count:
             best, best_count, stall = basis.copy(), count, 0
         else:
@@ -117,11 +160,11 @@ def crash(sc: _Scaled, layout: Layout | None, *, iters: int = 12,
         if stall >= 3:
             return best, it, best_count
         if structured:
-            status, open_z = _update(status, open_z, w, z, layout, eps)
+            status, open_z = _update_fast(status, open_z, w, z, layout, eps)
             new = _basis_of(status, open_z, sc, layout)
         else:
             new = basis.copy()
-            new[(w < -eps) & ~free] = False
+            new[(w < -eps) & bounded] = False
             new[z < -eps] = True
         if np.array_equal(new, basis):  # e.g. a violation in the rigid-body rows
             return best, it, best_count
