@@ -219,6 +219,21 @@ def _measures(w, z, zc, Z, scales: Scales, effect, above: float = 0.0):
     return w_neg, z_neg, comp, cons
 
 
+def _clear_pass(w, z, zc, Z, w_floor, tol: float) -> bool:
+    """Whether the measures of :func:`_measures` pass with no effect computed (each
+    ``w_j`` measured by ``|w_j| / s_w,j`` alone): they bound the measures from above (an
+    effect only lowers a measure of ``w``), so a pass here is a pass; False also when a
+    scale is zero (then the full test decides)."""
+    if not (np.minimum.reduce(Z) > 0.0 and np.minimum.reduce(w_floor) > 0.0):
+        return False
+    zrel, wrel = z / Z, w / w_floor
+    worst = max(-float(np.minimum.reduce(wrel)), -float(np.minimum.reduce(zrel)),
+                float(np.maximum.reduce(np.minimum(wrel, zrel))))
+    if zc is not z:
+        worst = max(worst, float(np.maximum.reduce(np.abs(z - zc) / Z)))
+    return max(worst, 0.0) <= tol
+
+
 def residuals(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z=None,
               contact=None) -> Residuals:
     """All the residuals of ``(w, z)`` (``z = M w + r`` when None) with the equilibration
@@ -264,6 +279,8 @@ def check(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z, tol: float,
         return False, zc
     scales = problem_scales(eq, r, w, level)
     Zlo = np.maximum(scales.z_floor, np.abs(zc - r) + np.abs(r))
+    if _clear_pass(w, z, zc, Zlo, scales.w_floor, tol):
+        return True, zc
     bound = _measures(w, z, zc, Zlo, scales,
                       lambda J: _effect(np.abs(M[:, J]), w[J], Zlo), above=tol)
     if max(bound) > tol:
