@@ -69,6 +69,10 @@ def normalized(sc: _Scaled, lcp: LCP) -> _Scaled:
     unchanged). Every component's data are then of size 1, so that the pivoting tolerances
     are relative to each independent part of the problem, however small its load."""
     eq = lcp.equilibration
+    if eq.n_comp == 1:  # one level: the same values as below, without the indexing
+        lvl = float(np.maximum.reduce(np.abs(sc.r)))
+        lvl = lvl if lvl > 0 else 1.0
+        return _Scaled(sc.M, sc.r / lvl, sc.dw * lvl, sc.dz * lvl, sc.keep, sc.free)
     rows = eq.row_comp if sc.keep is None else eq.row_comp[sc.keep]
     cols = eq.col_comp if sc.keep is None else eq.col_comp[sc.keep]
     lvl = component_max(sc.r, rows, eq.n_comp)

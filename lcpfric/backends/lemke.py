@@ -135,9 +135,9 @@ def solve(
                 seed=seed, artificial_leaves_on_tie=artificial_leaves_on_tie,
                 blas_threads=blas_threads, mixed=mixed, crash_start=crash_start,
                 ray_restarts=ray_restarts))
-    sc, B, status, it, msg, extras = _attempts(lcp, basis, factor, d, scale, mixed,
-                                               crash_start, opts, int(ray_restarts))
-    return _result(lcp, sc, B, status, it, msg, extras, t0)
+    sc, B, status, it, msg, extras, point = _attempts(lcp, basis, factor, d, scale, mixed,
+                                                      crash_start, opts, int(ray_restarts))
+    return _result(lcp, sc, B, status, it, msg, extras, t0, point)
 
 
 # independent sub-problems are solved one by one from this n, when the largest is at most
@@ -323,15 +323,16 @@ def _reduce(basis, sc: _Scaled, blocks):
 def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts, restarts=0):
     """Lemke from each start of :func:`_systems` in turn, until one ends on a basis the
     certificate accepts, the starts run out or the time is up. Returns the system and the
-    state of the last run."""
+    state of the last run, and its point when the certificate has judged it already."""
     extras = {"warm_start": basis is not None, "reused_factor": False, "attempts": []}
     it_total = 0
     last = None
+    point = None
     systems = _systems(lcp, basis, factor, scale, mixed, use_crash, extras,
                        restarts if d is None else 0, opts["rng"])
     for label, sc, b, fac, budget, cover in systems:
         if last is not None and time.perf_counter() > opts["deadline"]:
-            sc, B, _, _ = last
+            sc, B, _, _, point = last
             status, msg = Status.TIME_LIMIT, f"time limit reached after {it_total} pivots"
             break
         if cover is not None and last[2] is not Status.RAY_TERMINATION:
@@ -346,7 +347,8 @@ def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts, restarts=0):
             o["cap_iter"] = min(o["cap_iter"], budget)
         with blas_limit(threads):  # the pivots are BLAS-2; the crash's LUs are not pinned
             B, status, it, msg = _run(sc, basis=b, factor=fac, d=dd, **o)
-            if status is Status.SOLVED and not _holds(lcp, sc, B, _MARGIN * o["tol"]):
+            point = _holds(lcp, sc, B, _MARGIN * o["tol"]) if status is Status.SOLVED else None
+            if status is Status.SOLVED and point is None:
                 # an end infeasible by a little (the pivot tolerance lets a value whose rate
                 # is below it drift, and a degenerate pivot decides on values that carry the
                 # inverse's drift): Lemke once more from that very basis, on a budget
@@ -365,26 +367,29 @@ def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts, restarts=0):
         it_total += it
         extras["attempts"].append(dict(start=label, mixed=sc.keep is not None,
                                        status=status.value, pivots=it))
-        last = (sc, B, status, msg)
+        last = (sc, B, status, msg, point)
         if status in (Status.SOLVED, Status.TIME_LIMIT):
             extras["reused_factor"] = status is Status.SOLVED and fac is not None
             break
     extras["restarted_cold"] = len(extras["attempts"]) > 1
-    return sc, B, status, it_total, msg, extras
+    return sc, B, status, it_total, msg, extras, point
 
 
-def _holds(lcp, sc, B, tol) -> bool:
+def _holds(lcp, sc, B, tol):
     """The final basis checked against the certificate of the LCP as given, and if it fails,
     again on a fresh ``K⁻¹``: the drift of the updated inverse can end a run on a basis that
     is infeasible by a little. A warm or crash start that still fails is followed by the
-    next start; a cold run's point is left to the registry's certificate."""
-    if lcp.passes(_point(lcp, sc, B, True)[0], None, tol):
-        return True  # the common case: one residual, no refactorization
+    next start; a cold run's point is left to the registry's certificate. Returns the point
+    (:func:`_point`) that passed, or None."""
+    point = _point(lcp, sc, B, True)
+    if lcp.passes(point[0], None, tol):
+        return point  # the common case: one residual, no refactorization
     try:
         B.refactor()
     except (np.linalg.LinAlgError, sla.LinAlgWarning, ValueError):
-        return False
-    return lcp.passes(_point(lcp, sc, B, True)[0], None, tol)
+        return None
+    point = _point(lcp, sc, B, True)
+    return point if lcp.passes(point[0], None, tol) else None
 
 
 def _point(lcp, sc, B, solved: bool):
@@ -409,9 +414,9 @@ def _point(lcp, sc, B, solved: bool):
     return w, basis
 
 
-def _result(lcp, sc, B, status, it, msg, extras, t0):
+def _result(lcp, sc, B, status, it, msg, extras, t0, point=None):
     solved = status is Status.SOLVED
-    w, basis = _point(lcp, sc, B, solved)
+    w, basis = point if solved and point is not None else _point(lcp, sc, B, solved)
     if not solved:
         extras["artificial"] = B.artificial_value()
     p = B.p
