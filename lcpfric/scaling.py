@@ -234,7 +234,7 @@ def component_max(values: np.ndarray, comp: np.ndarray, n_comp: int) -> np.ndarr
     """The largest ``|values|`` per component (``comp``: each entry's label; 0 where a
     component has none)."""
     if n_comp == 1:
-        return np.array([float(np.max(np.abs(values), initial=0.0))])
+        return np.array([float(np.maximum.reduce(np.abs(values), axis=None, initial=0.0))])
     lvl = np.zeros(n_comp)
     np.maximum.at(lvl, comp, np.abs(values))
     return lvl

@@ -201,7 +201,14 @@ def require_backend(name: str, what: str = "backend") -> None:
         raise _not_found(name, what)
 
 
+# backends that need nothing beyond the library (Lemke), once imported: (entry, function)
+_RESOLVED: dict[str, tuple[Entry, BackendFunction]] = {}
+
+
 def _resolve(name: str) -> tuple[BackendFunction, dict]:
+    hit = _RESOLVED.get(name)
+    if hit is not None and BACKENDS.get(name) is hit[0]:
+        return hit[1], {}
     if name.startswith(QPSOLVERS_PREFIX):
         if name not in _qpsolvers_names():
             raise _not_found(name)
@@ -210,7 +217,10 @@ def _resolve(name: str) -> tuple[BackendFunction, dict]:
     entry = BACKENDS.get(name)
     if entry is None or not _installed(entry):
         raise _not_found(name)
-    return importlib.import_module(entry.module).solve, {}
+    fn = importlib.import_module(entry.module).solve
+    if not entry.requires:
+        _RESOLVED[name] = (entry, fn)
+    return fn, {}
 
 
 def default_time_limit(n: int) -> float:
