@@ -16,7 +16,15 @@ from . import certificate
 from .certificate import Residuals, Scales, problem_scales
 from .errors import InputError
 from .layout import Layout
-from .scaling import Equilibration, equilibrate, lcp_components, max_normalized, rhs_level
+from .scaling import (
+    Components,
+    Equilibration,
+    equilibrate,
+    lcp_components,
+    max_normalized,
+    pattern_components,
+    rhs_level,
+)
 
 __all__ = ["LCP", "Layout", "Residuals", "as_matrix", "as_vector"]
 
@@ -139,6 +147,20 @@ class LCP:
         return eq
 
     @property
+    def pattern(self) -> Equilibration | Components:
+        """The connected components of ``M``'s non-zero pattern (``row_comp``,
+        ``col_comp``, ``n_comp``: those of :attr:`equilibration`), without fitting its scales
+        when they are not computed yet (the LCP of a contact problem is judged and pivoted in
+        physical units and needs the components only)."""
+        eq = self._shared.get("equilibration")
+        if eq is not None:
+            return eq
+        comp = self._shared.get("pattern")
+        if comp is None:
+            comp = self._shared["pattern"] = pattern_components(self.M)
+        return comp
+
+    @property
     def units(self) -> Equilibration:
         """The units in which values of this LCP are judged (:mod:`lcpfric.certificate`)
         and in which the stepper compares them: the physical ones of its layout
@@ -158,12 +180,13 @@ class LCP:
         a plain LCP that is its equilibration itself), and the components of ``M``."""
         u = self._shared.get("pivot_units")
         if u is None:
-            eq, units = self.equilibration, self.units
-            if units is not eq:  # physical units, with the matrix's components
-                u = max_normalized(units, self.M)
+            units = self.units
+            if units is not self._shared.get("equilibration"):  # physical units, with the
+                u = max_normalized(units, self.M)  # matrix's components
+                eq = self.pattern
                 u = Equilibration(u.dz, u.dw, eq.row_comp, eq.col_comp, eq.n_comp)
             else:
-                u = eq
+                u = units
             self._shared["pivot_units"] = u
         return u
 
@@ -173,7 +196,7 @@ class LCP:
         (:func:`lcpfric.scaling.lcp_components`)."""
         comp = self._shared.get("components")
         if comp is None:
-            comp = self._shared["components"] = lcp_components(self.equilibration)
+            comp = self._shared["components"] = lcp_components(self.pattern)
         return comp
 
     def scales(self, w=None) -> Scales:

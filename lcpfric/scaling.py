@@ -43,8 +43,8 @@ import scipy.sparse as sp
 import scipy.sparse.csgraph as csgraph
 import scipy.sparse.linalg as spla
 
-__all__ = ["Equilibration", "equilibrate", "max_normalized", "rhs_level", "solution_level",
-           "component_max", "lcp_components"]
+__all__ = ["Equilibration", "equilibrate", "Components", "pattern_components", "max_normalized",
+           "rhs_level", "solution_level", "component_max", "lcp_components"]
 
 _CG_RTOL = 1e-12  # relative residual of the Curtis–Reid normal equations
 _CG_MAXITER = 200  # measured: 4–10 iterations on dense-pattern friction LCPs, n = 6 … 1204
@@ -116,9 +116,39 @@ def _components(P: np.ndarray, Pf, nr: np.ndarray, nc: np.ndarray):
         else:
             label = _lonely(row_comp, col_comp, nr, nc, label)
             return row_comp, col_comp, label
+    if n_rows + n_cols <= _CLOSURE_UP_TO:
+        return _closure_components(np.asarray(P, dtype=bool))
     S = Pf if sp.issparse(Pf) else sp.csr_matrix(P)
     count, lab = csgraph.connected_components(_bipartite(S), directed=False)
     return lab[:n_rows].astype(np.int64), lab[n_rows:].astype(np.int64), int(count)
+
+
+# up to this many rows and columns, components by the transitive closure of the rows' graph
+# (log₂ n dense products: 30 µs at n = 33, where building the graph for csgraph costs 0.5 ms)
+_CLOSURE_UP_TO = 256
+
+
+def _closure_components(P: np.ndarray):
+    """The labels ``csgraph.connected_components`` gives the bipartite graph of ``P``
+    (rows, then columns; a component labelled by the order of its first node), from the
+    closure of the rows' graph ``P Pᵀ``: the first node of a component is its first row
+    (a column with an entry joins a row), or the column itself when it is empty."""
+    n_rows, n_cols = P.shape
+    Pf = P.astype(np.float64)
+    R = (Pf @ Pf.T > 0) | np.eye(n_rows, dtype=bool)
+    while True:  # reach doubles each step: at most log₂ n_rows + 1 products
+        Rf = R.astype(np.float64)
+        R2 = Rf @ Rf > 0
+        if np.array_equal(R2, R):
+            break
+        R = R2
+    first_row = R.argmax(axis=1)  # the first row each row reaches (itself at most)
+    has = P.any(axis=0)
+    first_col = np.where(has, first_row[P.argmax(axis=0)], n_rows + np.arange(n_cols))
+    first = np.concatenate([first_row, first_col])
+    roots, lab = np.unique(first, return_inverse=True)
+    lab = lab.astype(np.int64)
+    return lab[:n_rows], lab[n_rows:], int(roots.size)
 
 
 def _lonely(row_comp, col_comp, nr, nc, label):
@@ -171,6 +201,35 @@ def _fit_sparse(S: sp.csr_matrix, Lv: np.ndarray, row_comp, col_comp, n_comp):
     if keep.size:
         x[keep] = spla.spsolve(A[keep][:, keep].tocsc(), b[keep])
     return x[:n_rows], x[n_rows:]
+
+
+@dataclass(frozen=True, eq=False)
+class Components:
+    """The connected components of the non-zero pattern of ``M`` alone, as in
+    :class:`Equilibration` (``row_comp``, ``col_comp``, ``n_comp``), without the scales."""
+
+    row_comp: np.ndarray
+    col_comp: np.ndarray
+    n_comp: int
+
+
+def pattern_components(M) -> Components:
+    """The components of :func:`equilibrate` (the same labels), without the fit: what the
+    LCP of a contact problem needs of it, its units being physical."""
+    M = np.asarray(M, dtype=float)
+    P = M != 0
+    if not P.any():
+        n_rows, n_cols = M.shape
+        return Components(np.arange(n_rows), n_rows + np.arange(n_cols), n_rows + n_cols)
+    if np.count_nonzero(P) < _SPARSE_BELOW * P.size:
+        if sum(P.shape) <= _CLOSURE_UP_TO:  # what _components does with it, directly
+            return Components(*_closure_components(P))
+        S = sp.csr_matrix(P, dtype=np.float64)
+        nr, nc = np.asarray(S.sum(axis=1)).ravel(), np.asarray(S.sum(axis=0)).ravel()
+        return Components(*_components(P, S, nr, nc))
+    Pf = P.astype(np.float64)
+    nr, nc = Pf @ np.ones(Pf.shape[1]), np.ones(Pf.shape[0]) @ Pf
+    return Components(*_components(P, Pf, nr, nc))
 
 
 def equilibrate(M) -> Equilibration:
@@ -250,11 +309,11 @@ def rhs_level(eq: Equilibration, r: np.ndarray) -> np.ndarray:
     return component_max(r / eq.dz, eq.row_comp, eq.n_comp)
 
 
-def lcp_components(eq: Equilibration) -> tuple[int, np.ndarray]:
+def lcp_components(eq: Equilibration | Components) -> tuple[int, np.ndarray]:
     """``(count, label)``: the independent sub-problems of a square LCP. Index ``i`` joins
     the component of row ``i`` to that of column ``i`` (``w_i ⊥ z_i``), so a label groups
     indices whose rows and columns touch only each other: ``z_I = M[I, I] w_I + r_I``."""
-    n = eq.dz.shape[0]
+    n = eq.row_comp.shape[0]
     if eq.n_comp == 1:
         return 1, np.zeros(n, dtype=np.int64)
     link = sp.coo_matrix((np.ones(n), (eq.row_comp, eq.col_comp)),

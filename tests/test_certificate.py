@@ -163,3 +163,29 @@ def test_contact_conditions_name_what_is_violated():
     c2 = other.contact_residuals(w2, other.lcp().M @ w2 + other.lcp().r, other.lcp().r)
     c1 = prob.contact_residuals(w, z, lcp.r)
     assert c2.relative == pytest.approx(c1.relative, rel=1e-9)
+
+
+def test_components_of_small_patterns_are_csgraph_s():
+    """The components of a small pattern (by the closure of its rows' graph) carry the
+    labels scipy's csgraph gives its bipartite graph, and an LCP that needs only the
+    components (physical units) gets those of the equilibration."""
+    import scipy.sparse as sp
+    import scipy.sparse.csgraph as csgraph
+
+    from lcpfric import scaling
+
+    rng = np.random.default_rng(11)
+    for t in range(300):
+        nr, nc = int(rng.integers(1, 40)), int(rng.integers(1, 40))
+        P = rng.random((nr, nc)) < 10.0 ** rng.uniform(-2.5, -0.3)
+        if t % 3 == 0:  # blocks
+            P &= (np.arange(nr)[:, None] % 4) == (np.arange(nc)[None, :] % 4)
+        graph = sp.bmat([[None, sp.csr_matrix(P, dtype=float)],
+                         [sp.csr_matrix(P.T, dtype=float), None]], format="csr")
+        count, label = csgraph.connected_components(graph, directed=False)
+        rows, cols, n = scaling._closure_components(P)
+        assert n == count and np.array_equal(rows, label[:nr]) and np.array_equal(cols, label[nr:])
+        M = rng.standard_normal((nr, nr)) * (rng.random((nr, nr)) < 10.0 ** rng.uniform(-2, 0))
+        eq, comp = equilibrate(M), scaling.pattern_components(M)
+        assert comp.n_comp == eq.n_comp and np.array_equal(comp.row_comp, eq.row_comp)
+        assert np.array_equal(comp.col_comp, eq.col_comp)

@@ -68,7 +68,7 @@ def normalized(sc: _Scaled, lcp: LCP) -> _Scaled:
     ``D_w`` and ``D_z``: a factor common to one component's rows and columns leaves ``M̃``
     unchanged). Every component's data are then of size 1, so that the pivoting tolerances
     are relative to each independent part of the problem, however small its load."""
-    eq = lcp.equilibration
+    eq = lcp.pattern
     if eq.n_comp == 1:  # one level: the same values as below, without the indexing
         lvl = float(np.maximum.reduce(np.abs(sc.r)))
         lvl = lvl if lvl > 0 else 1.0
