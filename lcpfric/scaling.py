@@ -92,6 +92,9 @@ def _components(P: np.ndarray, Pf, nr: np.ndarray, nc: np.ndarray):
     products of ``Pf`` (one or a few components, as in the LCPs of a finite-element model);
     a sparse one, or a dense one with many components, goes to ``scipy.sparse.csgraph``."""
     n_rows, n_cols = P.shape
+    if n_rows + n_cols <= _CLOSURE_UP_TO:
+        return _closure_components(np.asarray(P, dtype=bool),
+                                   None if sp.issparse(Pf) else _MAX_SEARCHES)
     row_comp = np.full(n_rows, -1, dtype=np.int64)
     col_comp = np.full(n_cols, -1, dtype=np.int64)
     label = 0
@@ -116,8 +119,6 @@ def _components(P: np.ndarray, Pf, nr: np.ndarray, nc: np.ndarray):
         else:
             label = _lonely(row_comp, col_comp, nr, nc, label)
             return row_comp, col_comp, label
-    if n_rows + n_cols <= _CLOSURE_UP_TO:
-        return _closure_components(np.asarray(P, dtype=bool))
     S = Pf if sp.issparse(Pf) else sp.csr_matrix(P)
     count, lab = csgraph.connected_components(_bipartite(S), directed=False)
     return lab[:n_rows].astype(np.int64), lab[n_rows:].astype(np.int64), int(count)
@@ -128,27 +129,42 @@ def _components(P: np.ndarray, Pf, nr: np.ndarray, nc: np.ndarray):
 _CLOSURE_UP_TO = 256
 
 
-def _closure_components(P: np.ndarray):
-    """The labels ``csgraph.connected_components`` gives the bipartite graph of ``P``
-    (rows, then columns; a component labelled by the order of its first node), from the
-    closure of the rows' graph ``P Pᵀ``: the first node of a component is its first row
-    (a column with an entry joins a row), or the column itself when it is empty."""
+def _closure_components(P: np.ndarray, searches: int | None = None):
+    """The labels :func:`_components` gives, from the closure of the rows' graph ``P Pᵀ``.
+    ``searches=None`` (a sparse pattern): those of ``csgraph.connected_components`` on the
+    bipartite graph (rows, then columns; a component labelled by the order of its first
+    node: its first row, a column with an entry joining a row, or an empty column itself).
+    Otherwise (a dense one): those of the breadth-first search when there are at most
+    ``searches`` components with entries (labelled by the order of their first row, then
+    the empty rows, then the empty columns), else csgraph's."""
     n_rows, n_cols = P.shape
     Pf = P.astype(np.float64)
-    R = (Pf @ Pf.T > 0) | np.eye(n_rows, dtype=bool)
-    while True:  # reach doubles each step: at most log₂ n_rows + 1 products
+    R = Pf @ Pf.T > 0
+    np.fill_diagonal(R, True)
+    reach = np.count_nonzero(R)
+    while True:  # reach doubles each step: at most log₂ n_rows + 1 products (R ⊆ R²)
         Rf = R.astype(np.float64)
-        R2 = Rf @ Rf > 0
-        if np.array_equal(R2, R):
+        R = Rf @ Rf > 0
+        now = np.count_nonzero(R)
+        if now == reach:
             break
-        R = R2
+        reach = now
     first_row = R.argmax(axis=1)  # the first row each row reaches (itself at most)
-    has = P.any(axis=0)
+    has = np.logical_or.reduce(P, axis=0)
     first_col = np.where(has, first_row[P.argmax(axis=0)], n_rows + np.arange(n_cols))
     first = np.concatenate([first_row, first_col])
-    roots, lab = np.unique(first, return_inverse=True)
-    lab = lab.astype(np.int64)
-    return lab[:n_rows], lab[n_rows:], int(roots.size)
+    big = n_rows + n_cols
+    if searches is not None:
+        full_rows = np.logical_or.reduce(P, axis=1)
+        present = np.zeros(n_rows, dtype=bool)
+        present[first_row[full_rows]] = True
+        if np.count_nonzero(present) <= searches:
+            first[:n_rows][~full_rows] = big + np.flatnonzero(~full_rows)
+            first[n_rows:][~has] = 2 * big + np.flatnonzero(~has)
+    present = np.zeros(3 * big, dtype=bool)  # each first node's rank among them: the label
+    present[first] = True
+    rank = np.cumsum(present) - 1
+    return rank[first[:n_rows]], rank[first[n_rows:]], int(rank[-1]) + 1
 
 
 def _lonely(row_comp, col_comp, nr, nc, label):
@@ -227,6 +243,8 @@ def pattern_components(M) -> Components:
         S = sp.csr_matrix(P, dtype=np.float64)
         nr, nc = np.asarray(S.sum(axis=1)).ravel(), np.asarray(S.sum(axis=0)).ravel()
         return Components(*_components(P, S, nr, nc))
+    if sum(P.shape) <= _CLOSURE_UP_TO:
+        return Components(*_closure_components(P, _MAX_SEARCHES))
     Pf = P.astype(np.float64)
     nr, nc = Pf @ np.ones(Pf.shape[1]), np.ones(Pf.shape[0]) @ Pf
     return Components(*_components(P, Pf, nr, nc))

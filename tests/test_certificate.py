@@ -185,6 +185,18 @@ def test_components_of_small_patterns_are_csgraph_s():
         count, label = csgraph.connected_components(graph, directed=False)
         rows, cols, n = scaling._closure_components(P)
         assert n == count and np.array_equal(rows, label[:nr]) and np.array_equal(cols, label[nr:])
+        # a dense pattern's search labels the components with entries by their first row,
+        # then the empty rows, then the empty columns (csgraph's labels beyond 8 of them)
+        full, has = P.any(axis=1), P.any(axis=0)
+        lab = label.copy()
+        if np.unique(label[:nr][full]).size <= 8:
+            key = np.concatenate([np.where(full, label[:nr], count + np.arange(nr)),
+                                  np.where(has, label[nr:], count + nr + np.arange(nc))])
+            order = {k: i for i, k in enumerate(sorted(set(key[:nr][full]) | set(key[:nr][~full])
+                                                          | set(key[nr:][~has])))}
+            lab = np.array([order[k] for k in key])
+        rows, cols, n = scaling._closure_components(P, 8)
+        assert n == count and np.array_equal(rows, lab[:nr]) and np.array_equal(cols, lab[nr:])
         M = rng.standard_normal((nr, nr)) * (rng.random((nr, nr)) < 10.0 ** rng.uniform(-2, 0))
         eq, comp = equilibrate(M), scaling.pattern_components(M)
         assert comp.n_comp == eq.n_comp and np.array_equal(comp.row_comp, eq.row_comp)
