@@ -5,18 +5,19 @@ table; with ``--out`` also writes ``DIR/bench_tiny.md``.
 
 Problems: the Siconos fc2d problems of n = 6, 18 and 33 (``tests/data/siconos``), the punch
 of :mod:`bench_lemke` with k = 2 … 7 and 20 nodes (n = 3k) and small random LCPs (a
-positive definite ``M``, so that a solution exists and is unique). Every call solves the same
-:class:`~lcpfric.LCP` object, as a caller re-solving one problem does: the scales of ``M``
-(:attr:`LCP.equilibration <lcpfric.LCP.equilibration>`), computed once per ``M``, are not
-counted (the column "fresh" gives a call on a new ``LCP`` of the same data, the scales
-included).
+positive definite ``M``, so that a solution exists and is unique).
 
-Columns: µs per call (the best of ``--repeat`` means over ``--number`` calls), of which in
-the pivoting (``lcpfric.backends._pivoting._run``, what a compiled kernel replaces) and
-outside it; and, as baselines measured in the same run, one ``scipy.linalg.lu_factor`` of
-the same ``M`` and the least work a certified answer needs in Python (``z = M w + r`` and
-one residual, ``max |min(w, z)|``), with the solve's time as a ratio to each. One BLAS
-thread throughout.
+Columns, in µs per call (the best of ``--repeat`` means over ``--number`` calls):
+"solve", each call on its own :meth:`LCP.with_rhs <lcpfric.LCP.with_rhs>` copy of the
+problem (the same ``M``, a new right-hand side, as a stepper or a re-solve with new data
+makes: what depends on ``M`` alone is computed once, the certificate of each answer anew),
+split into the time in the pivoting (``lcpfric.backends._pivoting._run``, where a compiled
+kernel goes) and outside it; "same LCP", every call on one ``LCP`` object (its answer's
+certificate is then remembered); "fresh LCP", each call on a new ``LCP(M, r, layout)``
+(validation, the scales or components of ``M`` included). Baselines measured in the same
+run: one ``scipy.linalg.lu_factor`` of the same ``M``, and the least work a certified
+answer needs in Python (``z = M w + r`` and one residual, ``max |min(w, z)|``), with
+"solve" as a ratio to each. One BLAS thread throughout.
 """
 
 from __future__ import annotations
@@ -84,6 +85,11 @@ class _Pivoting:
             self.total += time.perf_counter() - t0
 
 
+def copies(lcp: LCP, count: int):
+    """``count`` problems with the same ``M`` and data, each its own LCP (made beforehand)."""
+    return iter([lcp.with_rhs(lcp.r) for _ in range(count)])
+
+
 def measure(name: str, lcp: LCP, number: int, repeat: int) -> dict:
     sol = lcpfric.solve(lcp)
     n = lcp.n
@@ -96,15 +102,18 @@ def measure(name: str, lcp: LCP, number: int, repeat: int) -> dict:
 
     lu = per_call(lambda: sla.lu_factor(M, check_finite=False), number, repeat)
     least = per_call(minimal, number, repeat)
-    call = per_call(lambda: lcpfric.solve(lcp), number, repeat)
-    fresh = per_call(lambda: lcpfric.solve(LCP(M, r, layout=lcp.layout)), max(1, number // 4),
-                     repeat)
+    batch = copies(lcp, number * repeat)
+    call = per_call(lambda: lcpfric.solve(next(batch)), number, repeat)
+    same = per_call(lambda: lcpfric.solve(lcp), number, repeat)
+    few = max(1, number // 4)
+    fresh = per_call(lambda: lcpfric.solve(LCP(M, r, layout=lcp.layout)), few, repeat)
     probe = _Pivoting()
+    batch = copies(lcp, number)
     lemke._run = probe
     try:
         t0 = time.perf_counter()
-        for _ in range(number):
-            lcpfric.solve(lcp)
+        for one in batch:
+            lcpfric.solve(one)
         whole = time.perf_counter() - t0
     finally:
         lemke._run = probe.inner
@@ -112,26 +121,26 @@ def measure(name: str, lcp: LCP, number: int, repeat: int) -> dict:
     return dict(problem=name, n=n, pivots=int(sol.iterations), found=bool(sol.found),
                 start=sol.extras["attempts"][-1]["start"] if sol.extras.get("attempts") else "",
                 us=call * 1e6, pivot_us=call * share * 1e6, outside_us=call * (1 - share) * 1e6,
-                fresh_us=fresh * 1e6, lu_us=lu * 1e6, least_us=least * 1e6)
+                same_us=same * 1e6, fresh_us=fresh * 1e6, lu_us=lu * 1e6, least_us=least * 1e6)
 
 
 def table(rows) -> str:
-    head = ("| problem | n | start | pivots | found | µs per solve | in pivoting | outside | "
-            "fresh LCP µs | LU µs | least µs | solve / LU | solve / least |")
-    lines = [head, "|" + "---|" * 13]
+    head = ("| problem | n | start | pivots | found | solve | in pivoting | outside | "
+            "same LCP | fresh LCP | LU | least | solve / LU | solve / least |")
+    lines = [head, "|" + "---|" * 14]
     for r in rows:
         lines.append(
             f"| {r['problem']} | {r['n']} | {r['start']} | {r['pivots']} | {r['found']} "
             f"| {r['us']:.0f} | {r['pivot_us']:.0f} | {r['outside_us']:.0f} "
-            f"| {r['fresh_us']:.0f} | {r['lu_us']:.1f} | {r['least_us']:.1f} "
+            f"| {r['same_us']:.0f} | {r['fresh_us']:.0f} | {r['lu_us']:.1f} | {r['least_us']:.1f} "
             f"| {r['us'] / r['lu_us']:.0f} | {r['us'] / r['least_us']:.0f} |")
     return "\n".join(lines)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=7)
-    ap.add_argument("--number", type=int, default=200)
+    ap.add_argument("--repeat", type=int, default=9)
+    ap.add_argument("--number", type=int, default=100)
     out_option(ap)
     args = ap.parse_args(argv)
     with blas_limit(1):
@@ -140,10 +149,11 @@ def main(argv=None) -> int:
         "# The fixed cost of one Lemke solve on tiny problems (same run)\n\n"
         f"numpy {np.__version__}, scipy {scipy.__version__}, Python "
         f"{platform.python_version()}, {platform.machine()}, one BLAS thread; best of "
-        f"{args.repeat} means over {args.number} calls\n\n" + table(rows) + "\n\n"
-        "\"in pivoting\": the share of the time spent in `_pivoting._run`; \"outside\": the "
-        "rest (registry, scalings, crash start, certificate, results). \"least\": `M @ w + r` "
-        "and one residual in Python. Goal: under 50 µs per solve for n ≤ 20.\n")
+        f"{args.repeat} means over {args.number} calls; times in µs\n\n" + table(rows) + "\n\n"
+        "\"solve\": a call on a new right-hand side of the same `M`; \"in pivoting\": its "
+        "share in `_pivoting._run`; \"outside\": the rest (registry, scaled systems, crash "
+        "start, certificate, results). \"least\": `M @ w + r` and one residual in Python. "
+        "Goal: under 50 µs per solve for n ≤ 20.\n")
     return report(text, args.out, "bench_tiny.md")
 
 
