@@ -48,7 +48,10 @@ same ``M`` the warm start costs O(p²) and a few pivots, no factorization.
 Crash start (``crash_start=True``). Without a warm start, a few block principal pivots
 (:mod:`lcpfric.backends._crash`, one LU of the basic block each) guess a starting basis; Lemke
 then pivots from it (often not at all). ``extras["crash"]`` says how it went. With
-``crash_start=False`` the method is Lemke's from ``w = 0``, pivot for pivot.
+``crash_start=False`` the method is Lemke's from ``w = 0``, pivot for pivot. It is tried at
+every size: on the problems of n = 6 … 60 of ``studies/bench_tiny.py`` it costs about 0.1 ms
+and its start 0.12 ms more, where the 5–33 pivots from ``w = 0`` it saves cost 0.5–3 ms in
+the present pivoting loop (it fails at once only on a singular first basis, for 0.05 ms).
 
 Restarts. Lemke's method can end on a ray although a solution exists unless ``M`` is
 copositive-plus (Cottle, Pang & Stone, Thm 4.4.13), and the ``M`` of (43) is not for μ > 0.
