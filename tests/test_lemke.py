@@ -202,3 +202,21 @@ def test_crash_update_by_table_is_the_rule():
         a = _crash._update(status, open_z, w, z, lay, 1e-12)
         b = _crash._update_fast(status, open_z, w, z, lay, 1e-12)
         assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+
+
+def test_kept_generators_give_the_seeds_stream():
+    """The backend's generator (kept per thread and reset for each solve) draws what
+    default_rng(seed) draws, in a solve within a solve too."""
+    from lcpfric.backends.lemke import _LazyRng
+
+    for seed in (0, 5, 0):
+        outer = _LazyRng(seed)
+        a = outer.standard_normal(4)
+        inner = _LazyRng(seed)  # the outer one is in use: a generator of its own
+        b = inner.uniform(1.0, 4.0, 3)
+        inner.release()
+        c = outer.standard_normal(2)
+        outer.release()
+        ref = np.random.default_rng(seed)
+        np.testing.assert_array_equal(np.concatenate([a, c]), ref.standard_normal(6))
+        np.testing.assert_array_equal(b, np.random.default_rng(seed).uniform(1.0, 4.0, 3))

@@ -73,8 +73,8 @@ pivot and between starts).
 
 from __future__ import annotations
 
-import functools
 import math
+import threading
 import time
 
 import numpy as np
@@ -138,8 +138,11 @@ def solve(
                 seed=seed, artificial_leaves_on_tie=artificial_leaves_on_tie,
                 blas_threads=blas_threads, mixed=mixed, crash_start=crash_start,
                 ray_restarts=ray_restarts))
-    sc, B, status, it, msg, extras, point = _attempts(lcp, basis, factor, d, scale, mixed,
-                                                      crash_start, opts, int(ray_restarts))
+    try:
+        sc, B, status, it, msg, extras, point = _attempts(
+            lcp, basis, factor, d, scale, mixed, crash_start, opts, int(ray_restarts))
+    finally:
+        rng.release()
     return _result(lcp, sc, B, status, it, msg, extras, t0, point)
 
 
@@ -214,27 +217,42 @@ def _by_parts(lcp: LCP, parts, t0, opts, options):
                          basis=basis if solved else None, extras=extras, message=msg)
 
 
-@functools.lru_cache(maxsize=64)
-def _seed_sequence(seed: int) -> np.random.SeedSequence:
-    return np.random.SeedSequence(seed)
+_IDLE = threading.local()  # per thread: seed -> (a generator not in use, its seeded state)
 
 
 class _LazyRng:
-    """``np.random.default_rng(seed)``, made when first used (a run that never measures its
-    drift, nor restarts, needs none; making one costs 15 µs): the same stream."""
+    """``np.random.default_rng(seed)`` for one solve, made when first used (a run that never
+    measures its drift, nor restarts, needs none): the same stream. Making a generator costs
+    35 µs within a solve (10 alone); for an integer seed one is kept per thread and reset to
+    its seeded state instead (1.5 µs), taken for one solve and given back by
+    :meth:`release` (a solve within a solve makes its own)."""
 
-    __slots__ = ("_seed", "_gen")
+    __slots__ = ("_seed", "_gen", "_state")
 
     def __init__(self, seed):
-        self._seed, self._gen = seed, None
+        self._seed, self._gen, self._state = seed, None, None
 
     def __getattr__(self, name):
         if self._gen is None:
             seed = self._seed
-            self._gen = (np.random.Generator(np.random.PCG64(_seed_sequence(seed)))
-                         if isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0
-                         else np.random.default_rng(seed))
+            if isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0:
+                idle = _IDLE.__dict__.setdefault("generators", {})
+                kept = idle.pop(seed, None)
+                if kept is None:
+                    gen = np.random.default_rng(seed)
+                    kept = (gen, gen.bit_generator.state)
+                else:
+                    kept[0].bit_generator.state = kept[1]
+                self._gen, self._state = kept
+            else:
+                self._gen = np.random.default_rng(seed)
         return getattr(self._gen, name)
+
+    def release(self) -> None:
+        """Give the generator back (the solve is over)."""
+        if self._state is not None:
+            _IDLE.__dict__.setdefault("generators", {})[self._seed] = (self._gen, self._state)
+            self._gen = self._state = None
 
 
 def _frozen(sc: _Scaled) -> _Scaled:
