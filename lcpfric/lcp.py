@@ -16,7 +16,15 @@ from . import certificate
 from .certificate import Residuals, Scales, problem_scales
 from .errors import InputError
 from .layout import Layout
-from .scaling import Equilibration, equilibrate, lcp_components, max_normalized
+from .scaling import (
+    Components,
+    Equilibration,
+    equilibrate,
+    lcp_components,
+    max_normalized,
+    pattern_components,
+    rhs_level,
+)
 
 __all__ = ["LCP", "Layout", "Residuals", "as_matrix", "as_vector"]
 
@@ -113,6 +121,7 @@ class LCP:
         object.__setattr__(self, "M", M)
         object.__setattr__(self, "r", r)
         object.__setattr__(self, "_shared", {})  # what depends on M only (with_rhs shares it)
+        object.__setattr__(self, "_own", {})  # what depends on r too (the certificate's)
 
     @property
     def n(self) -> int:
@@ -124,7 +133,7 @@ class LCP:
         new = object.__new__(LCP)
         for name, value in (("M", self.M), ("r", as_vector("r", r, self.n)),
                             ("layout", self.layout), ("name", self.name),
-                            ("_shared", self._shared)):
+                            ("_shared", self._shared), ("_own", {})):
             object.__setattr__(new, name, value)
         return new
 
@@ -136,6 +145,20 @@ class LCP:
         if eq is None:
             eq = self._shared["equilibration"] = equilibrate(self.M)
         return eq
+
+    @property
+    def pattern(self) -> Equilibration | Components:
+        """The connected components of ``M``'s non-zero pattern (``row_comp``,
+        ``col_comp``, ``n_comp``: those of :attr:`equilibration`), without fitting its scales
+        when they are not computed yet (the LCP of a contact problem is judged and pivoted in
+        physical units and needs the components only)."""
+        eq = self._shared.get("equilibration")
+        if eq is not None:
+            return eq
+        comp = self._shared.get("pattern")
+        if comp is None:
+            comp = self._shared["pattern"] = pattern_components(self.M)
+        return comp
 
     @property
     def units(self) -> Equilibration:
@@ -157,12 +180,13 @@ class LCP:
         a plain LCP that is its equilibration itself), and the components of ``M``."""
         u = self._shared.get("pivot_units")
         if u is None:
-            eq, units = self.equilibration, self.units
-            if units is not eq:  # physical units, with the matrix's components
-                u = max_normalized(units, self.M)
+            units = self.units
+            if units is not self._shared.get("equilibration"):  # physical units, with the
+                u = max_normalized(units, self.M)  # matrix's components
+                eq = self.pattern
                 u = Equilibration(u.dz, u.dw, eq.row_comp, eq.col_comp, eq.n_comp)
             else:
-                u = eq
+                u = units
             self._shared["pivot_units"] = u
         return u
 
@@ -172,7 +196,7 @@ class LCP:
         (:func:`lcpfric.scaling.lcp_components`)."""
         comp = self._shared.get("components")
         if comp is None:
-            comp = self._shared["components"] = lcp_components(self.equilibration)
+            comp = self._shared["components"] = lcp_components(self.pattern)
         return comp
 
     def scales(self, w=None) -> Scales:
@@ -207,9 +231,27 @@ class LCP:
         return self.check(w, z, tol)[0]
 
     def check(self, w, z=None, tol: float = 1e-10) -> tuple[bool, np.ndarray]:
-        """``(passes(w, z, tol), M w + r)``: the decision and the ``z`` it computed."""
+        """``(passes(w, z, tol), M w + r)``: the decision and the ``z`` it computed.
+
+        The last ``w`` that passed (with ``z = M w + r``) is remembered, with its ``tol``:
+        the same ``w`` (bit for bit) passes at any ``tol`` at least as large (every measure
+        is at most the smallest ``tol`` it passed), so the decision is not computed again,
+        e.g. by the registry after the backend's own check of its answer."""
         w, z = self._wz(w, z)
-        return certificate.check(self.M, self.r, self.units, w, z, tol)
+        units = self.units
+        own = self.__dict__.setdefault("_own", {})  # (an LCP unpickled from before it)
+        if z is None:
+            last = own.get("passed")
+            if (last is not None and tol >= last[1] and last[3] is units
+                    and last[0] == w.tobytes()):
+                return True, last[2].copy()
+        level = own.get("level")
+        if level is None or level[0] is not units:
+            level = own["level"] = (units, rhs_level(units, self.r))
+        ok, zc = certificate.check(self.M, self.r, units, w, z, tol, level[1])
+        if ok and z is None:
+            own["passed"] = (w.tobytes(), tol, zc.copy(), units)
+        return ok, zc
 
     def basis_matrix(self, basis) -> np.ndarray:
         """The basis matrix ``C`` of a complementary basis (``basis[i]``: ``w_i`` is basic).

@@ -109,6 +109,29 @@ def test_fast_decision_equals_the_exact_one(seed):
                 assert lcp.passes(w, z, tol) == exact.passes(tol), (kind, tol)
 
 
+def test_remembered_pass_is_the_decision_itself():
+    # the last w that passed is not judged again at a tol at least as large; any other w,
+    # a smaller tol or a given z is judged afresh, and the z handed back is a copy
+    prob = random_friction_problem(4, 0.3, seed=3)
+    lcp = prob.lcp()
+    sol = solve(lcp)
+    w = np.array(sol.w)
+    ok, z = lcp.check(w, None, 1e-12)
+    assert ok and np.array_equal(z, lcp.M @ w + lcp.r)
+    z[:] = -1.0  # the caller's copy
+    ok2, z2 = lcp.check(w, None, 1e-10)
+    assert ok2 and np.array_equal(z2, lcp.M @ w + lcp.r)
+    bad = w.copy()
+    bad[np.argmax(z2)] = 1e-7 * np.abs(w).max()  # w > 0 against z > 0: passes at 1e-4 only
+    exact = lcp.residuals(bad).relative
+    assert 1e-10 < exact < 1e-4
+    assert lcp.check(bad, None, 1e-4)[0]
+    assert not lcp.check(bad, None, 1e-10)[0]  # below the remembered tol: judged again
+    assert not lcp.check(bad, lcp.M @ bad + lcp.r, 1e-10)[0]
+    assert lcp.check(bad, None, exact * 1.001)[0] and not lcp.check(bad, None, exact * 0.999)[0]
+    assert lcp.with_rhs(lcp.r).check(w, None, 1e-10)[0]  # a new LCP remembers nothing
+
+
 def test_contact_conditions_name_what_is_violated():
     prob = springs.two_nodes(mu=0.3)
     lcp = prob.lcp()
@@ -140,3 +163,41 @@ def test_contact_conditions_name_what_is_violated():
     c2 = other.contact_residuals(w2, other.lcp().M @ w2 + other.lcp().r, other.lcp().r)
     c1 = prob.contact_residuals(w, z, lcp.r)
     assert c2.relative == pytest.approx(c1.relative, rel=1e-9)
+
+
+def test_components_of_small_patterns_are_csgraph_s():
+    """The components of a small pattern (by the closure of its rows' graph) carry the
+    labels scipy's csgraph gives its bipartite graph, and an LCP that needs only the
+    components (physical units) gets those of the equilibration."""
+    import scipy.sparse as sp
+    import scipy.sparse.csgraph as csgraph
+
+    from lcpfric import scaling
+
+    rng = np.random.default_rng(11)
+    for t in range(300):
+        nr, nc = int(rng.integers(1, 40)), int(rng.integers(1, 40))
+        P = rng.random((nr, nc)) < 10.0 ** rng.uniform(-2.5, -0.3)
+        if t % 3 == 0:  # blocks
+            P &= (np.arange(nr)[:, None] % 4) == (np.arange(nc)[None, :] % 4)
+        graph = sp.bmat([[None, sp.csr_matrix(P, dtype=float)],
+                         [sp.csr_matrix(P.T, dtype=float), None]], format="csr")
+        count, label = csgraph.connected_components(graph, directed=False)
+        rows, cols, n = scaling._closure_components(P)
+        assert n == count and np.array_equal(rows, label[:nr]) and np.array_equal(cols, label[nr:])
+        # a dense pattern's search labels the components with entries by their first row,
+        # then the empty rows, then the empty columns (csgraph's labels beyond 8 of them)
+        full, has = P.any(axis=1), P.any(axis=0)
+        lab = label.copy()
+        if np.unique(label[:nr][full]).size <= 8:
+            key = np.concatenate([np.where(full, label[:nr], count + np.arange(nr)),
+                                  np.where(has, label[nr:], count + nr + np.arange(nc))])
+            order = {k: i for i, k in enumerate(sorted(set(key[:nr][full]) | set(key[:nr][~full])
+                                                          | set(key[nr:][~has])))}
+            lab = np.array([order[k] for k in key])
+        rows, cols, n = scaling._closure_components(P, 8)
+        assert n == count and np.array_equal(rows, lab[:nr]) and np.array_equal(cols, lab[nr:])
+        M = rng.standard_normal((nr, nr)) * (rng.random((nr, nr)) < 10.0 ** rng.uniform(-2, 0))
+        eq, comp = equilibrate(M), scaling.pattern_components(M)
+        assert comp.n_comp == eq.n_comp and np.array_equal(comp.row_comp, eq.row_comp)
+        assert np.array_equal(comp.col_comp, eq.col_comp)

@@ -66,7 +66,8 @@ def _check(lcp, w):
 def test_solve_from_the_updated_crash(k, factor):
     base = punch(k)
     lcp = base.with_rhs(factor * np.asarray(base.r))  # the layout kept: the node-wise crash
-    s = solve(lcp)
+    # the crash start runs first at n ≥ 600 (k = 200), and at every size with the numpy loop
+    s = solve(lcp, engine="numpy" if lcp.n < 600 else "auto")
     assert s.found
     assert s.extras["crash"]["updates"] > 0  # the rule was exercised
     _check(lcp, s.w)

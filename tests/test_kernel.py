@@ -7,6 +7,8 @@ engines keep only ``K⁻¹`` of the reduced basis (O(p²) per pivot); on problem
 ties all three must enter the same variables in the same order.
 """
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -161,3 +163,28 @@ def test_engines_agree_at_any_scale(scale):
     ref = solve(lcp, engine="numpy")
     np.testing.assert_allclose(b.w, ref.w, rtol=1e-8, atol=1e-9 * np.abs(ref.w).max())
 
+
+
+@pytest.mark.skipif(compiled() is None, reason="numba is not installed (pip install .[fast])")
+def test_compiled_loop_starts_cold_below_600_and_from_the_crash_above():
+    """With the compiled loop a cold run comes first below n = 600 (the crash is then not
+    even computed), the crash start first from 600; with the numpy loop the crash always
+    comes first. Each answer satisfies the LCP (checked from the data)."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "studies"))
+    from bench_lemke import punch_problem
+
+    for k, first in ((20, "cold"), (100, "cold"), (200, "crash")):
+        lcp = punch_problem(k).lcp()
+        s = solve(lcp)
+        assert s.extras["attempts"][0]["start"] == first
+        assert ("crash" in s.extras) == (first == "crash")
+        w = s.w
+        z = lcp.M @ w + lcp.r
+        Mn = np.abs(lcp.M).sum(axis=1).max()  # as in the test above: 1e-9 of the data's scale
+        tol = 1e-9 * (Mn * np.abs(w).max() + np.abs(lcp.r).max())
+        assert s.found and w.min() >= 0 and z.min() >= -tol
+        assert np.max(np.minimum(w * Mn, np.abs(z))) <= tol
+    s = solve(punch_problem(20).lcp(), engine="numpy")
+    assert s.extras["attempts"][0]["start"] == "crash"

@@ -50,7 +50,10 @@ Crash start (``crash_start=True``). Without a warm start, a few block principal 
 Schur-complement updates of its explicit inverse) guess a starting basis; Lemke then pivots
 from it (often not at all), starting from the crash's inverse of its block when it holds
 one (no factorization). ``extras["crash"]`` says how it went. With
-``crash_start=False`` the method is Lemke's from ``w = 0``, pivot for pivot.
+``crash_start=False`` the method is Lemke's from ``w = 0``, pivot for pivot. With the
+compiled loop and below n = 600 (no rigid-body unknowns) a cold run on a budget of n + 20
+pivots comes first and the crash only if it fails: there the crash's LUs cost more than the
+pivots they save (measured ratios in ``_COLD_BELOW``).
 
 Restarts. Lemke's method can end on a ray although a solution exists unless ``M`` is
 copositive-plus (Cottle, Pang & Stone, Thm 4.4.13), and the ``M`` of (43) is not for μ > 0.
@@ -81,6 +84,7 @@ pivot in numpy, every ``check_every`` pivots compiled, and between starts); ``en
 from __future__ import annotations
 
 import math
+import threading
 import time
 
 import numpy as np
@@ -96,7 +100,7 @@ from ._crash import crash
 from ._factor import LemkeFactor, warm_basis
 from ._kernel import compiled
 from ._pivoting import _run
-from ._scaling import _crash_basis, _free_rigid_body, _kept, _Scaled, normalized
+from ._scaling import _crash_basis, _free_rigid_body, _Scaled, normalized
 
 __all__ = ["solve", "LemkeFactor"]
 
@@ -151,9 +155,36 @@ def solve(
                 seed=seed, artificial_leaves_on_tie=artificial_leaves_on_tie,
                 blas_threads=blas_threads, mixed=mixed, crash_start=crash_start,
                 ray_restarts=ray_restarts, engine=engine))
-    sc, B, status, it, msg, extras = _attempts(lcp, basis, factor, d, scale, mixed,
-                                               crash_start, opts, int(ray_restarts))
-    return _result(lcp, sc, B, status, it, msg, extras, t0)
+    try:
+        sc, B, status, it, msg, extras, point = _attempts(
+            lcp, basis, factor, d, scale, mixed, crash_start, opts, int(ray_restarts),
+            _cold_first(lcp, engine, crash_start, basis, d))
+    finally:
+        rng.release()
+    return _result(lcp, sc, B, status, it, msg, extras, t0, point)
+
+
+# With the compiled loop a cold start pays below this n: measured on friction LCPs of eq.
+# (43) (punch, studies/bench_lemke.py, ratios to one LU, default / cold): n = 6 9.6 / 4.1,
+# 60 8.9 / 3.8, 300 7.7 / 6.3, 600 2.4 / 2.5, 1200 2.6 / 3.1, 2400 2.4 / 6.0; the crash's LUs
+# cost more than the pivots they save until the pivots' O(p²) each add up
+_COLD_BELOW = 600
+
+
+def _cold_first(lcp: LCP, engine: str, crash_start: bool, basis, d) -> int | None:
+    """The pivot budget of a cold run tried before the crash start, or None (crash first).
+    Only with the compiled loop, no rigid-body unknowns (whose mixed LCP starts from a basis
+    with every ``q`` in it), below :data:`_COLD_BELOW`, no warm start nor covering given. The
+    budget, n + 20 pivots, is above every cold run measured (≤ 0.63 n on the friction
+    problems, 7 at n = 6), so it only cuts short a run that would go exponential (Murty's
+    example), which the crash then settles."""
+    if not crash_start or basis is not None or d is not None or lcp.n >= _COLD_BELOW:
+        return None
+    if lcp.layout is not None and lcp.layout.m:
+        return None
+    if engine == "numpy" or (engine == "auto" and compiled() is None):
+        return None
+    return lcp.n + 20
 
 
 # independent sub-problems are solved one by one from this n, when the largest is at most
@@ -162,19 +193,6 @@ def solve(
 # 00071, n = 267 in 13 parts, the largest 47 %, a split solve took 24 ms against 7.3 ms)
 _SPLIT_FROM = 500
 _SPLIT_GAIN = 0.5
-
-
-class _LazyRng:
-    """``np.random.default_rng(seed)``, made at its first draw (most solves draw nothing, and
-    making one costs about 20 µs)."""
-
-    def __init__(self, seed):
-        self.seed, self._rng = seed, None
-
-    def __getattr__(self, name):
-        if self._rng is None:
-            self._rng = np.random.default_rng(self.seed)
-        return getattr(self._rng, name)
 
 
 def _parts(lcp: LCP):
@@ -240,31 +258,103 @@ def _by_parts(lcp: LCP, parts, t0, opts, options):
                          basis=basis if solved else None, extras=extras, message=msg)
 
 
+_IDLE = threading.local()  # per thread: seed -> (a generator not in use, its seeded state)
+
+
+class _LazyRng:
+    """``np.random.default_rng(seed)`` for one solve, made when first used (a run that never
+    measures its drift, nor restarts, needs none): the same stream. Making a generator costs
+    35 µs within a solve (10 alone); for an integer seed one is kept per thread and reset to
+    its seeded state instead (1.5 µs), taken for one solve and given back by
+    :meth:`release` (a solve within a solve makes its own)."""
+
+    __slots__ = ("_seed", "_gen", "_state")
+
+    def __init__(self, seed):
+        self._seed, self._gen, self._state = seed, None, None
+
+    def __getattr__(self, name):
+        if self._gen is None:
+            seed = self._seed
+            if isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0:
+                idle = _IDLE.__dict__.setdefault("generators", {})
+                kept = idle.pop(seed, None)
+                if kept is None:
+                    gen = np.random.default_rng(seed)
+                    kept = (gen, gen.bit_generator.state)
+                else:
+                    kept[0].bit_generator.state = kept[1]
+                self._gen, self._state = kept
+            else:
+                self._gen = np.random.default_rng(seed)
+        return getattr(self._gen, name)
+
+    def release(self) -> None:
+        """Give the generator back (the solve is over)."""
+        if self._state is not None:
+            _IDLE.__dict__.setdefault("generators", {})[self._seed] = (self._gen, self._state)
+            self._gen = self._state = None
+
+
+def _frozen(sc: _Scaled) -> _Scaled:
+    for a in (sc.M, sc.r, sc.dw, sc.dz, sc.keep, sc.free):
+        if a is not None:
+            a.setflags(write=False)
+    return sc
+
+
+def _pivot_systems(lcp: LCP, scale: bool, mixed: bool):
+    """``(full, system)``: the LCP in the units it is pivoted in and, with rigid-body
+    unknowns, the mixed one (:func:`_free_rigid_body`); kept with the LCP (read-only), the
+    scaled matrices with its ``M`` (every LCP of :meth:`~lcpfric.LCP.with_rhs` shares
+    them)."""
+    blocks = lcp.layout
+    own = lcp.__dict__.setdefault("_own", {})
+    key = ("lemke systems", scale, mixed)
+    pu = lcp.pivot_units if scale else None
+    hit = own.get(key)
+    if hit is not None and hit[0] is pu:
+        return hit[1], hit[2]
+    n = lcp.n
+    if scale:
+        shared = lcp._shared.get("lemke scaled M")
+        if shared is None or shared[0] is not pu:
+            Ms = np.asfortranarray(pu.scaled(lcp.M))  # as the pivoting reads it: columns
+            Ms.setflags(write=False)
+            shared = lcp._shared["lemke scaled M"] = (pu, Ms, {})
+        full = _frozen(normalized(_Scaled(shared[1], lcp.r / pu.dz, pu.dw, pu.dz), lcp))
+    else:
+        shared = None
+        full = _frozen(_Scaled(lcp.M, lcp.r, np.ones(n), np.ones(n)))
+    if mixed and blocks is not None and blocks.m:
+        reduced = shared[2].get("mixed") if shared is not None else None
+        system = _free_rigid_body(full, blocks, reduced)
+        if shared is not None:
+            shared[2]["mixed"] = system.M
+        system = _frozen(system)
+    else:
+        system = full
+    own[key] = (pu, full, system)
+    return full, system
+
+
 def _systems(lcp: LCP, basis, factor, scale: bool, mixed: bool, use_crash: bool, extras,
-             restarts: int = 0, rng=None):
+             restarts: int = 0, rng=None, cold_first: int | None = None):
     """(label, scaled system, starting basis, factor, pivot budget, covering) to try in
     turn: the mixed LCP with ``q`` free from the given basis, else from a crash basis; then
-    the LCP as written, cold, and ``restarts`` times more with another covering vector."""
+    the LCP as written, cold, and ``restarts`` times more with another covering vector.
+    ``cold_first``: a pivot budget for a cold run before all of these (the crash is then
+    computed only if that run fails)."""
     n, blocks = lcp.n, lcp.layout
+    if cold_first is not None:
+        yield "cold", _pivot_systems(lcp, scale, mixed)[0], None, None, cold_first, None
     if factor is not None and factor.scaled is not None:
         fs = factor.scaled
         keep = fs.keep if fs.keep is not None else slice(None)
         yield "factor", normalized(
             _Scaled(fs.M, lcp.r[keep] / fs.dz, fs.dw, fs.dz, fs.keep, fs.free), lcp
         ), _reduce(basis, fs, blocks), factor, None, None
-    if scale:
-        eq = lcp.pivot_units
-        full = normalized(_Scaled(_pivot_matrix(lcp, "pivot_matrix", eq.scaled, lcp.M),
-                                  lcp.r / eq.dz, eq.dw, eq.dz), lcp)
-    else:
-        full = _Scaled(lcp.M, lcp.r, np.ones(n), np.ones(n))
-    if mixed and blocks is not None and blocks.m:
-        keep = _kept(full.n, blocks)
-        system = _free_rigid_body(full, blocks, _pivot_matrix(
-            lcp, "pivot_matrix_mixed" if scale else "mixed_matrix",
-            lambda A: np.asfortranarray(A[np.ix_(keep, keep)]), full.M))
-    else:
-        system = full
+    full, system = _pivot_systems(lcp, scale, mixed)
     starts = [("basis", _reduce(basis, system, blocks), None, None)]
     if basis is None and use_crash:
         b, its, bad, block = crash(system, blocks)
@@ -274,32 +364,18 @@ def _systems(lcp: LCP, basis, factor, scale: bool, mixed: bool, use_crash: bool,
             # a near miss: Lemke from it, on a pivot budget (a far one costs more than cold),
             # with the inverse of its block when the crash holds it (no factorization)
             starts.append(("crash", b, 20 + 4 * bad, block))
-    if system is not full:
-        starts.append(("qr-crash", _crash_basis(system, blocks), None, None))
+    if system is not full:  # computed only if the starts before it fail
+        starts.append(("qr-crash", lambda: _crash_basis(system, blocks), None, None))
     tried = []
     for label, b, budget, fac in starts:
+        if callable(b):
+            b = b()
         if b is not None and not any(np.array_equal(b, t) for t in tried):
             tried.append(b)
             yield label, system, b, fac, budget, None
     yield "cold", full, None, None, None, None
     for j in range(restarts):  # a ray proves nothing unless M is copositive-plus: other paths
         yield f"cold, covering {j + 2}", full, None, None, None, rng.uniform(1.0, 4.0, n)
-
-
-def _pivot_matrix(lcp: LCP, key: str, make, A: np.ndarray) -> np.ndarray:
-    """``make(A)`` (the scaled ``M̃ = D_z⁻¹ M D_w``, or its mixed reduction), computed once
-    per ``M`` and kept read-only with the LCP's other data of ``M`` (what
-    :meth:`LCP.with_rhs <lcpfric.LCP.with_rhs>` shares): another solve with the same ``M``
-    does not copy it again. It is an ``n × n`` copy in Fortran order (a transposition of the
-    C-ordered ``M``): measured 10–13 ms at n = 1200 (a third of one LU of ``M``) and
-    30–50 ms at n = 2400; the price is ``8 n²`` bytes held by the LCP (a solution's
-    :class:`LemkeFactor` holds the same matrix)."""
-    Mt = lcp._shared.get(key)
-    if Mt is None:
-        Mt = make(A)
-        Mt.setflags(write=False)
-        lcp._shared[key] = Mt
-    return Mt
 
 
 def _reduce(basis, sc: _Scaled, blocks):
@@ -312,22 +388,28 @@ def _reduce(basis, sc: _Scaled, blocks):
     return b if b[q].all() else None
 
 
-def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts, restarts=0):
+def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts, restarts=0,
+              cold_first=None):
     """Lemke from each start of :func:`_systems` in turn, until one ends on a basis the
     certificate accepts, the starts run out or the time is up. Returns the system and the
-    state of the last run."""
+    state of the last run, and its point when the certificate has judged it already."""
     extras = {"warm_start": basis is not None, "reused_factor": False, "attempts": []}
     it_total = 0
     last = None
+    point = None
     systems = _systems(lcp, basis, factor, scale, mixed, use_crash, extras,
-                       restarts if d is None else 0, opts["rng"])
+                       restarts if d is None else 0, opts["rng"], cold_first)
+    cold_ended = None  # how a cold run ended: another one on the same path would end alike
     for label, sc, b, fac, budget, cover in systems:
+        if label == "cold" and cold_ended is not None \
+                and cold_ended is not Status.ITERATION_LIMIT:
+            continue
         if last is not None and time.perf_counter() > opts["deadline"]:
-            sc, B, _, _ = last
+            sc, B, _, _, point = last
             status, msg = Status.TIME_LIMIT, f"time limit reached after {it_total} pivots"
             break
-        if cover is not None and last[2] is not Status.RAY_TERMINATION:
-            break  # restarts answer a ray only (not the work limit, nor a singular basis)
+        if cover is not None and cold_ended is not Status.RAY_TERMINATION:
+            break  # restarts answer a cold ray only (not the work limit, nor a singular basis)
         from_factor = label == "factor"
         if cover is not None:
             dd = cover
@@ -339,7 +421,8 @@ def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts, restarts=0):
             o["cap_iter"] = min(o["cap_iter"], budget)
         with blas_limit(threads):  # the pivots are BLAS-2; the crash's LUs are not pinned
             B, status, it, msg = _run(sc, basis=b, factor=fac, d=dd, **o)
-            if status is Status.SOLVED and not _holds(lcp, sc, B, _MARGIN * o["tol"]):
+            point = _holds(lcp, sc, B, _MARGIN * o["tol"]) if status is Status.SOLVED else None
+            if status is Status.SOLVED and point is None:
                 # an end infeasible by a little (the pivot tolerance lets a value whose rate
                 # is below it drift, and a degenerate pivot decides on values that carry the
                 # inverse's drift): Lemke once more from that very basis, on a budget
@@ -358,26 +441,31 @@ def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts, restarts=0):
         it_total += it
         extras["attempts"].append(dict(start=label, mixed=sc.keep is not None,
                                        status=status.value, pivots=it))
-        last = (sc, B, status, msg)
+        last = (sc, B, status, msg, point)
+        if label == "cold":
+            cold_ended = status
         if status in (Status.SOLVED, Status.TIME_LIMIT):
             extras["reused_factor"] = status is Status.SOLVED and from_factor
             break
     extras["restarted_cold"] = len(extras["attempts"]) > 1
-    return sc, B, status, it_total, msg, extras
+    return sc, B, status, it_total, msg, extras, point
 
 
-def _holds(lcp, sc, B, tol) -> bool:
+def _holds(lcp, sc, B, tol):
     """The final basis checked against the certificate of the LCP as given, and if it fails,
     again on a fresh ``K⁻¹``: the drift of the updated inverse can end a run on a basis that
     is infeasible by a little. A warm or crash start that still fails is followed by the
-    next start; a cold run's point is left to the registry's certificate."""
-    if lcp.passes(_point(lcp, sc, B, True)[0], None, tol):
-        return True  # the common case: one residual, no refactorization
+    next start; a cold run's point is left to the registry's certificate. Returns the point
+    (:func:`_point`) that passed, or None."""
+    point = _point(lcp, sc, B, True)
+    if lcp.passes(point[0], None, tol):
+        return point  # the common case: one residual, no refactorization
     try:
         B.refactor()
     except (np.linalg.LinAlgError, sla.LinAlgWarning, ValueError):
-        return False
-    return lcp.passes(_point(lcp, sc, B, True)[0], None, tol)
+        return None
+    point = _point(lcp, sc, B, True)
+    return point if lcp.passes(point[0], None, tol) else None
 
 
 def _point(lcp, sc, B, solved: bool):
@@ -402,9 +490,9 @@ def _point(lcp, sc, B, solved: bool):
     return w, basis
 
 
-def _result(lcp, sc, B, status, it, msg, extras, t0):
+def _result(lcp, sc, B, status, it, msg, extras, t0, point=None):
     solved = status is Status.SOLVED
-    w, basis = _point(lcp, sc, B, solved)
+    w, basis = point if solved and point is not None else _point(lcp, sc, B, solved)
     if not solved:
         extras["artificial"] = B.artificial_value()
     p = B.p
