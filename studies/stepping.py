@@ -42,7 +42,7 @@ from lcpfric.testing import time_limit
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from stepping_report import HISTORIES, NS, SPRINGS, report  # noqa: E402
+from stepping_report import HISTORIES, NS, OUT_OF_PHASE, SPRINGS, report  # noqa: E402
 
 OUT = os.path.join(HERE, "results")
 CASE_SECONDS = 300
@@ -55,6 +55,8 @@ def scene(history: str):
         return springs.two_nodes(), SPRING_HISTORY, {}
     if history == "chain of 20, seed 1":
         return springs.chain(20, seed=1), SPRING_HISTORY, {}
+    if history == OUT_OF_PHASE:
+        return out_of_phase()
     if history == "Example 1":
         from lcpfric.scenes.layer import layer
         sc = layer()
@@ -62,6 +64,22 @@ def scene(history: str):
     from lcpfric.scenes.valve import valve_cotter
     sc = valve_cotter(cycles=1)
     return sc.problem, sc.history, {}
+
+
+def out_of_phase():
+    """Non-proportional loading: two nodes under a preload, a normal pattern N (both nodes
+    pressed harder, then released below the preload) and the tangential pattern Q out of
+    phase with it (N peaks at t = 1, Q at t = 1.5 and reverses at t = 3), two cycles of the
+    period t = 0 … 4; stepped in pseudo-time t."""
+    from lcpfric.stepping import Pattern, PatternHistory
+
+    p = springs.two_nodes()
+    N = Pattern(*np.split(p.B @ np.r_[-np.ones(p.k), np.zeros(p.k)], 2))
+    hist = PatternHistory({
+        "N": (N, [0, 1, 2, 3, 4], [0, 0.5, 0, -0.3, 0]),
+        "Q": (Pattern.of(p), [0, 1.5, 3, 4], [0, 1, -1, 0]),
+    }, cycles=2)
+    return p.preload_only(), hist, {}
 
 
 def cases(quick: bool = False) -> list[dict]:
@@ -135,6 +153,7 @@ def compare(ref, path) -> dict:
 def run_case(case: dict) -> dict:
     """The fixed (or sensitivity) path on one history against the sensitivity path, run
     first in the same process; every failure is the row's ``error_text``."""
+    lcpfric.solve(springs.one_node().lcp())  # the solver loaded (and compiled) before timing
     problem, history, sens = scene(case["history"])
     row: dict = {}
     try:

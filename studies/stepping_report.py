@@ -15,12 +15,17 @@ import pandas as pd
 import lcpfric
 from lcpfric.scenes.report import markdown_table
 
-SPRINGS = ("two nodes", "chain of 20, seed 1")
+OUT_OF_PHASE = "two nodes, out of phase"
+SPRINGS = ("two nodes", "chain of 20, seed 1", OUT_OF_PHASE)
 HISTORIES = (*SPRINGS, "Example 1", "Example 2")
 NS = (10, 30, 100, 300, 1000)
 AGREE = 1e-8
 WHAT = {"two nodes": "`springs.two_nodes()`, λ 0 → 1 → −1 → 1",
         "chain of 20, seed 1": "`springs.chain(20, seed=1)`, λ 0 → 1 → −1 → 1",
+        OUT_OF_PHASE: "`springs.two_nodes()` under non-proportional loading: a normal pattern "
+                      "N (amplitude 0, 0.5, 0, −0.3, 0 at t = 0 … 4) and the tangential one Q "
+                      "(0, 1, −1, 0 at t = 0, 1.5, 3, 4) out of phase, two periods; loads "
+                      "and event errors in pseudo-time t (A = 8, the end of the history)",
         "Example 1": "the layer on a half-plane, paper mesh, λ 0 → λ₁ → −λ₁ → λ₁",
         "Example 2": "the valve, cotter and retainer, default mesh, one lift cycle (μ 0.3)"}
 PNG = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", "stepping.png")

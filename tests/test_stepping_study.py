@@ -38,3 +38,20 @@ def test_fixed_ten_within_one_increment(study):
     bound = row["amplitude"] * row["max_segment"] / 10
     assert 0.0 < row["max_event_err"] <= bound * (1 + 1e-12)
     assert row["steps"] == 1 + 3 * 10
+
+
+@pytest.mark.slow
+def test_out_of_phase_fixed_increments_find_every_event_once_fine_enough(study):
+    """Non-proportional loading (two out-of-phase patterns, two periods): with N = 1000
+    increments per piece every reference event is found, each within one increment of the
+    longest piece (pseudo-time), and the final state agrees to round-off; with N = 10 some
+    statuses that last less than one increment are never seen (missed > 0)."""
+    fine = study.run(dict(history="two nodes, out of phase", strategy="fixed",
+                          increments=1000))
+    assert fine["error_text"] == "" and fine["missed"] == 0
+    assert fine["matched"] == fine["ref_events"] > 0
+    assert fine["max_event_err"] <= fine["max_segment"] / 1000 * (1 + 1e-12)
+    assert fine["final_err"] < 1e-10  # 1000 · 3 solves of round-off, far below
+    coarse = study.run(dict(history="two nodes, out of phase", strategy="fixed",
+                            increments=10))
+    assert coarse["missed"] > 0
