@@ -207,7 +207,7 @@ def test_crash_update_by_table_is_the_rule():
 def test_kept_generators_give_the_seeds_stream():
     """The backend's generator (kept per thread and reset for each solve) draws what
     default_rng(seed) draws, in a solve within a solve too."""
-    from lcpfric.backends.lemke import _LazyRng
+    from lcpfric.backends._rng import LazyRng as _LazyRng
 
     for seed in (0, 5, 0):
         outer = _LazyRng(seed)

@@ -83,3 +83,45 @@ def normalized(sc: _Scaled, lcp: LCP) -> _Scaled:
     lvl[~(lvl > 0)] = 1.0
     return _Scaled(sc.M, sc.r / lvl[rows], sc.dw * lvl[cols], sc.dz * lvl[rows], sc.keep,
                    sc.free)
+
+
+def _frozen(sc: _Scaled) -> _Scaled:
+    for a in (sc.M, sc.r, sc.dw, sc.dz, sc.keep, sc.free):
+        if a is not None:
+            a.setflags(write=False)
+    return sc
+
+
+def pivot_systems(lcp: LCP, scale: bool, mixed: bool):
+    """``(full, system)``: the LCP in the units it is pivoted in and, with rigid-body
+    unknowns, the mixed one (:func:`_free_rigid_body`); kept with the LCP (read-only), the
+    scaled matrices with its ``M`` (every LCP of :meth:`~lcpfric.LCP.with_rhs` shares
+    them)."""
+    blocks = lcp.layout
+    own = lcp.__dict__.setdefault("_own", {})
+    key = ("lemke systems", scale, mixed)
+    pu = lcp.pivot_units if scale else None
+    hit = own.get(key)
+    if hit is not None and hit[0] is pu:
+        return hit[1], hit[2]
+    n = lcp.n
+    if scale:
+        shared = lcp._shared.get("lemke scaled M")
+        if shared is None or shared[0] is not pu:
+            Ms = np.asfortranarray(pu.scaled(lcp.M))  # as the pivoting reads it: columns
+            Ms.setflags(write=False)
+            shared = lcp._shared["lemke scaled M"] = (pu, Ms, {})
+        full = _frozen(normalized(_Scaled(shared[1], lcp.r / pu.dz, pu.dw, pu.dz), lcp))
+    else:
+        shared = None
+        full = _frozen(_Scaled(lcp.M, lcp.r, np.ones(n), np.ones(n)))
+    if mixed and blocks is not None and blocks.m:
+        reduced = shared[2].get("mixed") if shared is not None else None
+        system = _free_rigid_body(full, blocks, reduced)
+        if shared is not None:
+            shared[2]["mixed"] = system.M
+        system = _frozen(system)
+    else:
+        system = full
+    own[key] = (pu, full, system)
+    return full, system

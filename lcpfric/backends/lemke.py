@@ -53,7 +53,7 @@ one (no factorization). ``extras["crash"]`` says how it went. With
 ``crash_start=False`` the method is Lemke's from ``w = 0``, pivot for pivot. With the
 compiled loop and below n = 600 (no rigid-body unknowns) a cold run on a budget of n + 20
 pivots comes first and the crash only if it fails: there the crash's LUs cost more than the
-pivots they save (measured ratios in ``_COLD_BELOW``).
+pivots they save (the measured ratios are in :mod:`lcpfric.backends._starts`).
 
 Restarts. Lemke's method can end on a ray although a solution exists unless ``M`` is
 copositive-plus (Cottle, Pang & Stone, Thm 4.4.13), and the ``M`` of (43) is not for μ > 0.
@@ -84,23 +84,23 @@ pivot in numpy, every ``check_every`` pivots compiled, and between starts); ``en
 from __future__ import annotations
 
 import math
-import threading
 import time
 
 import numpy as np
 import scipy.linalg as sla
 
 from ..errors import InputError
-from ..layout import Layout
 from ..lcp import LCP
 from ..optional import check
 from ..solution import BackendResult, Status
 from ..threads import blas_limit
-from ._crash import crash
 from ._factor import LemkeFactor, warm_basis
 from ._kernel import compiled
+from ._parts import by_parts
+from ._parts import parts as independent_parts
 from ._pivoting import _run
-from ._scaling import _crash_basis, _free_rigid_body, _Scaled, normalized
+from ._rng import LazyRng
+from ._starts import cold_first, starts
 
 __all__ = ["solve", "LemkeFactor"]
 
@@ -142,250 +142,28 @@ def solve(
     if engine == "numba" and compiled() is None:
         check("numba", "fast", "the compiled pivoting loop (engine='numba')")
     basis, factor = warm_basis(lcp, warm_start)
-    rng = _LazyRng(seed)
+    rng = LazyRng(seed)
     opts = dict(cap_iter=cap_iter, check_every=check_every, refactor_tol=refactor_tol,
                 pivot_tol=pivot_tol, rng=rng, tol=tol, art_rule=artificial_leaves_on_tie,
                 deadline=t0 + time_limit, engine=engine)
     opts["threads"] = blas_threads if n >= _THREADS_FROM_N else None
     if basis is None and d is None and scale:
-        parts = _parts(lcp)
+        parts = independent_parts(lcp)
         if parts is not None:
-            return _by_parts(lcp, parts, t0, opts, dict(
+            return by_parts(lcp, parts, t0, opts, dict(
                 check_every=check_every, refactor_tol=refactor_tol, pivot_tol=pivot_tol,
                 seed=seed, artificial_leaves_on_tie=artificial_leaves_on_tie,
                 blas_threads=blas_threads, mixed=mixed, crash_start=crash_start,
-                ray_restarts=ray_restarts, engine=engine))
+                ray_restarts=ray_restarts, engine=engine), solve)
     try:
         sc, B, status, it, msg, extras, point = _attempts(
             lcp, basis, factor, d, scale, mixed, crash_start, opts, int(ray_restarts),
-            _cold_first(lcp, engine, crash_start, basis, d))
+            cold_first(lcp, engine, crash_start, basis, d))
     finally:
         rng.release()
     return _result(lcp, sc, B, status, it, msg, extras, t0, point)
 
 
-# With the compiled loop a cold start pays below this n: measured on friction LCPs of eq.
-# (43) (punch, studies/bench_lemke.py, ratios to one LU, default / cold): n = 6 9.6 / 4.1,
-# 60 8.9 / 3.8, 300 7.7 / 6.3, 600 2.4 / 2.5, 1200 2.6 / 3.1, 2400 2.4 / 6.0; the crash's LUs
-# cost more than the pivots they save until the pivots' O(p²) each add up
-_COLD_BELOW = 600
-
-
-def _cold_first(lcp: LCP, engine: str, crash_start: bool, basis, d) -> int | None:
-    """The pivot budget of a cold run tried before the crash start, or None (crash first).
-    Only with the compiled loop, no rigid-body unknowns (whose mixed LCP starts from a basis
-    with every ``q`` in it), below :data:`_COLD_BELOW`, no warm start nor covering given. The
-    budget, n + 20 pivots, is above every cold run measured (≤ 0.63 n on the friction
-    problems, 7 at n = 6), so it only cuts short a run that would go exponential (Murty's
-    example), which the crash then settles."""
-    if not crash_start or basis is not None or d is not None or lcp.n >= _COLD_BELOW:
-        return None
-    if lcp.layout is not None and lcp.layout.m:
-        return None
-    if engine == "numpy" or (engine == "auto" and compiled() is None):
-        return None
-    return lcp.n + 20
-
-
-# independent sub-problems are solved one by one from this n, when the largest is at most
-# this fraction of n (a pivot costs O(p²), so then at least 4× less per pivot; below, the
-# per-part overhead and the lost warm-start factor cost more: on the Siconos fc2d problem
-# 00071, n = 267 in 13 parts, the largest 47 %, a split solve took 24 ms against 7.3 ms)
-_SPLIT_FROM = 500
-_SPLIT_GAIN = 0.5
-
-
-def _parts(lcp: LCP):
-    """The index sets of the independent sub-problems (:func:`lcpfric.scaling.
-    lcp_components`), when solving them one by one pays: a pivot costs O(p²) in the size of
-    the system it is made in."""
-    if lcp.n < _SPLIT_FROM:
-        return None
-    count, label = lcp.components
-    if count < 2 or np.bincount(label).max() > _SPLIT_GAIN * lcp.n:
-        return None
-    order = np.argsort(label, kind="stable")
-    return np.split(order, np.flatnonzero(np.diff(label[order])) + 1)
-
-
-def _sub_blocks(lcp: LCP, I: np.ndarray):
-    """The layout of eq. (43) restricted to the indices ``I`` (sorted), when they hold
-    whole nodes and whole pairs of rigid-body unknowns; None otherwise."""
-    b = lcp.layout
-    if b is None:
-        return None
-    parts = [I[(I >= s.start) & (I < s.stop)] - s.start
-             for s in (b.P, b.T_plus, b.D_T_minus, b.q_plus, b.q_minus)]
-    if not (np.array_equal(parts[0], parts[1]) and np.array_equal(parts[0], parts[2])
-            and np.array_equal(parts[3], parts[4])):
-        return None
-    return Layout(parts[0].size, parts[3].size) if parts[0].size else None
-
-
-def _by_parts(lcp: LCP, parts, t0, opts, options):
-    """Each independent sub-problem solved on its own (cold, or from a crash basis), the
-    answers put together; the first part that fails gives the status."""
-    eq, pu = lcp.equilibration, lcp.pivot_units
-    n = lcp.n
-    w = np.zeros(n)
-    basis = np.zeros(n, dtype=bool)
-    status, msg, it = Status.SOLVED, "", 0
-    counts: dict[str, int] = {}
-    for j, I in enumerate(parts):
-        left = opts["deadline"] - time.perf_counter()
-        if left <= 0:
-            status = status if status is not Status.SOLVED else Status.TIME_LIMIT
-            msg = msg or f"time limit reached after {j} of {len(parts)} independent parts"
-            break
-        sub = LCP(lcp.M[np.ix_(I, I)], lcp.r[I], layout=_sub_blocks(lcp, I))
-        sub._shared["equilibration"] = eq.restricted(I)  # the same scales, not a new fit
-        sub._shared["pivot_units"] = pu.restricted(I)
-        sub._shared["units"] = lcp.units.restricted(I)  # judged in the whole one's units
-        res = solve(sub, tol=opts["tol"], max_iter=opts["cap_iter"], time_limit=left,
-                    **options)
-        w[I] = res.w
-        if res.basis is not None:
-            basis[I] = res.basis
-        it += int(res.iterations)
-        counts[res.status.value] = counts.get(res.status.value, 0) + 1
-        if res.status is not Status.SOLVED and status is Status.SOLVED:
-            status, msg = res.status, f"independent part {j} (n = {I.size}): {res.message}"
-    extras = {"warm_start": False, "reused_factor": False, "parts": len(parts),
-              "largest_part": int(max(I.size for I in parts)), "part_status": counts}
-    solved = status is Status.SOLVED
-    return BackendResult(w=w, status=status, z=None, iterations=it,
-                         solve_time=time.perf_counter() - t0,
-                         basis=basis if solved else None, extras=extras, message=msg)
-
-
-_IDLE = threading.local()  # per thread: seed -> (a generator not in use, its seeded state)
-
-
-class _LazyRng:
-    """``np.random.default_rng(seed)`` for one solve, made when first used (a run that never
-    measures its drift, nor restarts, needs none): the same stream. Making a generator costs
-    35 µs within a solve (10 alone); for an integer seed one is kept per thread and reset to
-    its seeded state instead (1.5 µs), taken for one solve and given back by
-    :meth:`release` (a solve within a solve makes its own)."""
-
-    __slots__ = ("_seed", "_gen", "_state")
-
-    def __init__(self, seed):
-        self._seed, self._gen, self._state = seed, None, None
-
-    def __getattr__(self, name):
-        if self._gen is None:
-            seed = self._seed
-            if isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0:
-                idle = _IDLE.__dict__.setdefault("generators", {})
-                kept = idle.pop(seed, None)
-                if kept is None:
-                    gen = np.random.default_rng(seed)
-                    kept = (gen, gen.bit_generator.state)
-                else:
-                    kept[0].bit_generator.state = kept[1]
-                self._gen, self._state = kept
-            else:
-                self._gen = np.random.default_rng(seed)
-        return getattr(self._gen, name)
-
-    def release(self) -> None:
-        """Give the generator back (the solve is over)."""
-        if self._state is not None:
-            _IDLE.__dict__.setdefault("generators", {})[self._seed] = (self._gen, self._state)
-            self._gen = self._state = None
-
-
-def _frozen(sc: _Scaled) -> _Scaled:
-    for a in (sc.M, sc.r, sc.dw, sc.dz, sc.keep, sc.free):
-        if a is not None:
-            a.setflags(write=False)
-    return sc
-
-
-def _pivot_systems(lcp: LCP, scale: bool, mixed: bool):
-    """``(full, system)``: the LCP in the units it is pivoted in and, with rigid-body
-    unknowns, the mixed one (:func:`_free_rigid_body`); kept with the LCP (read-only), the
-    scaled matrices with its ``M`` (every LCP of :meth:`~lcpfric.LCP.with_rhs` shares
-    them)."""
-    blocks = lcp.layout
-    own = lcp.__dict__.setdefault("_own", {})
-    key = ("lemke systems", scale, mixed)
-    pu = lcp.pivot_units if scale else None
-    hit = own.get(key)
-    if hit is not None and hit[0] is pu:
-        return hit[1], hit[2]
-    n = lcp.n
-    if scale:
-        shared = lcp._shared.get("lemke scaled M")
-        if shared is None or shared[0] is not pu:
-            Ms = np.asfortranarray(pu.scaled(lcp.M))  # as the pivoting reads it: columns
-            Ms.setflags(write=False)
-            shared = lcp._shared["lemke scaled M"] = (pu, Ms, {})
-        full = _frozen(normalized(_Scaled(shared[1], lcp.r / pu.dz, pu.dw, pu.dz), lcp))
-    else:
-        shared = None
-        full = _frozen(_Scaled(lcp.M, lcp.r, np.ones(n), np.ones(n)))
-    if mixed and blocks is not None and blocks.m:
-        reduced = shared[2].get("mixed") if shared is not None else None
-        system = _free_rigid_body(full, blocks, reduced)
-        if shared is not None:
-            shared[2]["mixed"] = system.M
-        system = _frozen(system)
-    else:
-        system = full
-    own[key] = (pu, full, system)
-    return full, system
-
-
-def _systems(lcp: LCP, basis, factor, scale: bool, mixed: bool, use_crash: bool, extras,
-             restarts: int = 0, rng=None, cold_first: int | None = None):
-    """(label, scaled system, starting basis, factor, pivot budget, covering) to try in
-    turn: the mixed LCP with ``q`` free from the given basis, else from a crash basis; then
-    the LCP as written, cold, and ``restarts`` times more with another covering vector.
-    ``cold_first``: a pivot budget for a cold run before all of these (the crash is then
-    computed only if that run fails)."""
-    n, blocks = lcp.n, lcp.layout
-    if cold_first is not None:
-        yield "cold", _pivot_systems(lcp, scale, mixed)[0], None, None, cold_first, None
-    if factor is not None and factor.scaled is not None:
-        fs = factor.scaled
-        keep = fs.keep if fs.keep is not None else slice(None)
-        yield "factor", normalized(
-            _Scaled(fs.M, lcp.r[keep] / fs.dz, fs.dw, fs.dz, fs.keep, fs.free), lcp
-        ), _reduce(basis, fs, blocks), factor, None, None
-    full, system = _pivot_systems(lcp, scale, mixed)
-    starts = [("basis", _reduce(basis, system, blocks), None, None)]
-    if basis is None and use_crash:
-        b, its, bad, block = crash(system, blocks)
-        extras["crash"] = dict(iterations=its, solved=bad == 0, infeasible=bad,
-                               updates=0 if block is None else block.updates)
-        if b is not None and bad <= max(8, n // 20):
-            # a near miss: Lemke from it, on a pivot budget (a far one costs more than cold),
-            # with the inverse of its block when the crash holds it (no factorization)
-            starts.append(("crash", b, 20 + 4 * bad, block))
-    if system is not full:  # computed only if the starts before it fail
-        starts.append(("qr-crash", lambda: _crash_basis(system, blocks), None, None))
-    tried = []
-    for label, b, budget, fac in starts:
-        if callable(b):
-            b = b()
-        if b is not None and not any(np.array_equal(b, t) for t in tried):
-            tried.append(b)
-            yield label, system, b, fac, budget, None
-    yield "cold", full, None, None, None, None
-    for j in range(restarts):  # a ray proves nothing unless M is copositive-plus: other paths
-        yield f"cold, covering {j + 2}", full, None, None, None, rng.uniform(1.0, 4.0, n)
-
-
-def _reduce(basis, sc: _Scaled, blocks):
-    """A full-LCP basis restricted to the mixed system (None if some ``q`` is not basic)."""
-    if basis is None or sc.keep is None:
-        return basis
-    b = basis[sc.keep].copy()
-    q = blocks.q_plus
-    b[q] = basis[q] | basis[blocks.q_minus]
-    return b if b[q].all() else None
 
 
 def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts, restarts=0,
@@ -397,7 +175,7 @@ def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts, restarts=0,
     it_total = 0
     last = None
     point = None
-    systems = _systems(lcp, basis, factor, scale, mixed, use_crash, extras,
+    systems = starts(lcp, basis, factor, scale, mixed, use_crash, extras,
                        restarts if d is None else 0, opts["rng"], cold_first)
     cold_ended = None  # how a cold run ended: another one on the same path would end alike
     for label, sc, b, fac, budget, cover in systems:
