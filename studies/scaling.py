@@ -181,7 +181,8 @@ def series(df):
             out.append(("history: chain, whole", "n", g.n.to_numpy(float),
                         g.seconds_part.to_numpy(float)))
     lu = ok[ok.part != "fe"].drop_duplicates("n").sort_values("n")
-    out.append(("one dense LU of M", "n", lu.n.to_numpy(float), lu.lu_s.to_numpy(float)))
+    out.append(("one dense LU of the same n", "n", lu.n.to_numpy(float),
+                lu.lu_s.to_numpy(float)))
     return out
 
 
@@ -240,7 +241,7 @@ def report(df, png: str | None = PNG) -> str:
         figure(curves, png)
         md += [f"![scaling]({os.path.basename(png)})", "",
                "*Figure: left, cold solves (Lemke and QP backends), the stepper's history "
-               "on a spring chain (whole, and per step) and one dense LU of the same M "
+               "on a spring chain (whole, and per step) and one dense LU of the same n "
                "(dashed) against n; right, Example 1's build parts and history against the "
                "bodies' degrees of freedom (log-log).*", ""]
     ok = df[df.status == "ok"] if "status" in df else df
