@@ -28,10 +28,12 @@ found and the check rejects is "found but wrong". Times (``time.perf_counter``):
 ``lcpfric.solve`` call (certificate included) and, where the result reports them
 (``Solution.solve_time`` a dict: the QP backends), its setup and solve parts; each the
 minimum over ``REPEATS`` = 3 runs, except that a solve whose first run takes ``ONCE_ABOVE``
-= 0.25 s or more is timed once (``repeats`` says which): three runs of every slow solve
+= 0.1 s or more is timed once (``repeats`` says which): three runs of every slow solve
 would take the default grid past 20 minutes here. Every case runs on one BLAS thread. The
-library's time limit is ``TIME_LIMIT`` = 5 s per solve, ``DIRECT_TIME_LIMIT`` = 0.5 s for
-"direct" (nonconvex at μ > 0, which every problem here has).
+library's time limit is ``TIME_LIMIT`` = 5 s per solve. "direct" is nonconvex at μ > 0,
+which every problem here has: it runs at ``DIRECT_TOLS`` (1e-2 and the default 1e-10)
+only, once, with a time limit of 0.5 s (a solver that does not refuse it runs to its own
+limits; the row's outcome, not its time, is the point).
 
 Headline, Example 1 (paper mesh): ``lcpfric.scenes.layer.run(scene, backend, tol=...,
 formulation=...)`` (tresca and saxce: direct is
@@ -41,13 +43,13 @@ ladder, its events compared with Lemke's (at 1e-12, same process) by
 (minimum of 3, in the same case).
 
 Every failure (an exception, the library's time limit, a nonconvex refusal, a QP solve's
-process killed after ``SOLVE_SECONDS`` = 20 s (``DIRECT_SECONDS`` = 5 s for "direct"), an
+process killed after ``SOLVE_SECONDS`` = 20 s (``DIRECT_SECONDS`` = 3 s for "direct"), an
 alarm after as long around a Lemke solve or a history) is the row's outcome, never the
 study's crash. A QP backend's solves run in a forked child process (:func:`_in_child`):
 an alarm cannot stop a solver inside native code.
 
-Run: ``lcpfric study work_precision`` (2634 cases with the ten backends installed here;
-21 min 50 s wall serially, measured with ``time`` on a 2-core machine shared with other
+Run: ``lcpfric study work_precision`` (2094 cases with the ten backends installed here;
+17 min 42 s wall serially, measured with ``time`` on a 2-core machine shared with other
 work), or ``python studies/work_precision.py [--quick]`` (a tiny grid, a subset of the
 default one). Results: ``studies/results/work_precision.{jsonl,csv,md,png}``;
 ``lcpfric study work_precision --report`` rebuilds the table, the report and the figure from
@@ -89,14 +91,18 @@ from work_precision_report import (  # noqa: E402
 OUT = os.path.join(HERE, "results")
 REF_TOL = 1e-12  # Lemke's reference
 REPEATS = 3
-ONCE_ABOVE = 0.25  # seconds: a solve this slow is timed once
+ONCE_ABOVE = 0.1  # seconds: a solve this slow is timed once
 TIME_LIMIT = 5.0  # the library's time limit per solve (seconds)
 #: "direct" is nonconvex at μ > 0, which every problem here has: a solver that does not
 #: refuse it runs to its own limits (OSQP's 100 000 iterations: 2–3 s on Example 1), so it
 #: gets less time; the outcome, not the time, is what those rows measure
 DIRECT_TIME_LIMIT = 0.5
-SOLVE_SECONDS = 20  # the alarm around one solve or one history (seconds); direct: 5
-DIRECT_SECONDS = 5
+#: ... and only at the loosest tolerance and the library's default: its outcome does not
+#: follow the tolerance (measured on Example 1 and the punch, k = 20, at all six), and at six
+#: it took half the default run's time
+DIRECT_TOLS = (1e-2, 1e-10)
+SOLVE_SECONDS = 20  # the alarm around one solve or one history (seconds); direct: 3
+DIRECT_SECONDS = 3
 SICONOS_MAX_N = 1200
 
 
@@ -155,7 +161,8 @@ def cases(quick: bool = False) -> list[dict]:
     else:
         probs, sets, tols = list(problems()), settings(), TOLS
     out = [dict(kind="solve", problem=p, backend=b, formulation=f, tol=t)
-           for p in probs for b, f in sets for t in tols]
+           for p in probs for b, f in sets
+           for t in (tols if f != "direct" else [t for t in tols if t in DIRECT_TOLS])]
     hist = [s for s in sets if s[1] != "direct"]  # direct: nonconvex at μ > 0 (the rows)
     out += [dict(kind="history", problem=EX1_HISTORY, backend=b, formulation=f, tol=t)
             for b, f in hist for t in tols]
@@ -281,7 +288,7 @@ def solve_case(case: dict) -> dict:
     def measured() -> dict:  # the runs and the row (plain values: it crosses a pipe)
         sol, wall = _timed(lcp, backend, tol, opts)
         walls, parts = [wall], [_parts(sol)]
-        if wall < ONCE_ABOVE:
+        if wall < ONCE_ABOVE and form != "direct":  # direct: the outcome, not the time
             for _ in range(REPEATS - 1):
                 s, t = _timed(lcp, backend, tol, opts)
                 walls.append(t)

@@ -24,6 +24,7 @@ EX1_HISTORY = "Example 1 history (paper mesh)"
 GROUPS = ("Example 1", "friction (43), punch", "Siconos fc2d")
 SHIFT = 0.010  # seconds: the shift of the geometric means of time
 FLOOR = 1e-17  # where a force error of 0 is drawn
+CEIL = 10.0  # where a force error above it is drawn (failed points' returned garbage)
 DEFAULT_TOL = 1e-10  # lcpfric.solve's default certificate tolerance
 _KNOWN = ("lemke", "osqp", "clarabel", "proxqp", "cvxpy")
 PNG = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results",
@@ -53,6 +54,11 @@ def _tol(t) -> str:
 def _at(df: pd.DataFrame, tol: float) -> pd.DataFrame:
     """The rows of ``df`` at tolerance ``tol`` (relative comparison: the ladder spans 1e-12)."""
     return df[np.isclose(df.tol.astype(float), tol, rtol=1e-9, atol=0.0)]
+
+
+def _tols(df: pd.DataFrame) -> list[float]:
+    """The ladder's tolerances on record in ``df``, loosest first."""
+    return [t for t in TOLS if len(_at(df, t))]
 
 
 def sgm(times, shift: float = SHIFT) -> float:
@@ -94,6 +100,7 @@ def why(message: str) -> str:
     """A failure message without its numbers and its "best point returned" tail, so that
     the same reason groups across tolerances and problems."""
     m = str(message).split("; best point returned")[0].split("; no usable iterate")[0]
+    m = re.sub(r"\s+", " ", m.split("CVXPY note")[0])
     m = re.sub(r"^SolveFailed: step \d+: the solve at λ = \S+ failed \(", "", m)
     m = re.sub(r"\s*\(no progress in \d+ QPs; inner accuracy.*$", "", m)
     m = _NUM.sub("#", m)
@@ -170,12 +177,11 @@ def setting_table(sol: pd.DataFrame, order) -> list[dict]:
         if not len(s):
             continue
         row = {"setting": label(b, f)}
-        for t in TOLS:
+        for t in _tols(sol):
             st = _at(s, t)
-            if not len(st):
-                continue
             ok = int((st.outcome == "found").sum())
-            row[_tol(t)] = f"{ok}/{len(st)}, {sgm(st.wall_s) * 1e3:.3g} ms"
+            row[_tol(t)] = f"{ok}/{len(st)}, {sgm(st.wall_s) * 1e3:.3g} ms" if len(st) \
+                else "—"
         rows.append(row)
     return rows
 
@@ -218,10 +224,9 @@ def problem_table(p: pd.DataFrame, order) -> str:
         if not len(s):
             continue
         row = {"setting": label(b, f)}
-        for t in TOLS:
+        for t in _tols(p):
             st = _at(s, t)
-            if len(st):
-                row[_tol(t)] = _cell(st.iloc[0])
+            row[_tol(t)] = _cell(st.iloc[0]) if len(st) else "—"
         last = _at(s, 1e-12)
         row["time at 1e-12"] = _g(last.wall_s.min() * 1e3, ".3g") + " ms" if len(last) \
             else "—"
@@ -260,7 +265,7 @@ def figure(sol: pd.DataFrame, order, png: str) -> None:
                 e = x.force_err.astype(float)
                 if not e.notna().any():
                     continue
-                pts.append((t, max(float(e.max()), FLOOR), sgm(x.wall_s),
+                pts.append((t, min(max(float(e.max()), FLOOR), CEIL), sgm(x.wall_s),
                             bool((x.outcome == "found").all())))
             if not pts:
                 continue
@@ -268,14 +273,14 @@ def figure(sol: pd.DataFrame, order, png: str) -> None:
                 t, e, y, ok = pts[-1]
                 ax.plot([e], [y], marker="*", ms=15, color=colours[b], ls="none",
                         mfc=colours[b] if ok else "white", zorder=5)
-                ax.annotate("Lemke (error 0:\nits own reference)", (e, y),
-                            textcoords="offset points", xytext=(8, -4), fontsize=8,
-                            va="top")
+                ax.annotate("Lemke\n(error 0)", (e, y), textcoords="offset points",
+                            xytext=(0, 9), fontsize=8, ha="center", va="bottom")
                 continue
             xs, ys = [p[1] for p in pts], [p[2] for p in pts]
             ax.plot(xs, ys, ls=styles.get(f, "-"), color=colours[b], lw=1.2, alpha=0.85)
-            for _t, e, y, ok in pts:
-                ax.plot([e], [y], marker="o", ms=5.5 if ok else 6.5, ls="none",
+            for t, e, y, ok in pts:
+                mk = "^" if t == max(TOLS) else "s" if t == min(TOLS) else "o"
+                ax.plot([e], [y], marker=mk, ms=5.5 if ok else 6.5, ls="none",
                         color=colours[b], mfc=colours[b] if ok else "white",
                         mew=1.0 if ok else 1.4, zorder=4)
         ax.axvline(1e-16, color="#999999", lw=0.8, ls=":")
@@ -283,27 +288,31 @@ def figure(sol: pd.DataFrame, order, png: str) -> None:
                 fontsize=7, color="#666666", va="top")
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlim(FLOOR / 3, 3.0)
+        ax.set_xlim(FLOOR / 3, 3.0 * CEIL)
         ax.set_xlabel("relative force error ‖F − F_Lemke‖∞ / ‖F_Lemke‖∞\n"
-                      "(worst over the group's problems; 1 = no force right)", fontsize=9)
+                      "(worst over the group's problems; 1: no force right; ≥ 10 drawn at 10)",
+                      fontsize=9)
         ax.set_ylabel(f"wall time per solve (s), shifted geometric mean\nover the group "
                       f"(shift {SHIFT * 1e3:g} ms)", fontsize=9)
-        ax.set_title(f"{g}: {len(probs)} LCPs, n = {ns.min()}–{ns.max()}", fontsize=10)
+        size = f"n = {ns.min()}" if ns.min() == ns.max() else f"n = {ns.min()}–{ns.max()}"
+        ax.set_title(f"{g}: {len(probs)} LCP{'s' if len(probs) > 1 else ''}, {size}",
+                     fontsize=10)
         ax.grid(True, which="major", color="#dddddd", lw=0.6)
     handles = [Line2D([], [], color=colours[b], marker="*" if b == "lemke" else "o",
                       ls="-" if b != "lemke" else "none", label=b, ms=8 if b == "lemke"
                       else 5) for b in backends]
     handles += [Line2D([], [], color="#444444", ls=styles[f], label=f"formulation {f}")
                 for f in FORMULATIONS if any(o[1] == f for o in order)]
-    handles += [Line2D([], [], color="#444444", marker="o", ls="none",
+    handles += [Line2D([], [], color="#444444", marker="^", ls="none", label="tol = 1e-2"),
+                Line2D([], [], color="#444444", marker="s", ls="none", label="tol = 1e-12"),
+                Line2D([], [], color="#444444", marker="o", ls="none",
                        label="every problem found"),
                 Line2D([], [], color="#444444", marker="o", mfc="white", ls="none",
                        label="some problem not found (its returned point's error counts)")]
-    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 6), fontsize=8,
+    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 7), fontsize=8,
                frameon=False)
-    fig.suptitle("Work against precision: each curve runs through tol = 1e-2 … 1e-12 "
-                 "(the loosest tolerance is the leftmost point only when errors fall "
-                 "with tol)", fontsize=10)
+    fig.suptitle("Work against precision: each curve follows one backend and formulation "
+                 "through tol = 1e-2 (▲), 1e-4, 1e-6, 1e-8, 1e-10, 1e-12 (■)", fontsize=10)
     fig.tight_layout(rect=(0, 0.11, 1, 0.96))
     fig.savefig(png, dpi=110)
 
@@ -321,9 +330,9 @@ def report(df: pd.DataFrame, png: str | None = PNG) -> str:
           f"{lcpfric.__version__}, on a 2-core machine shared with other work: times are "
           "for comparison with each other (ratios), not absolute.", "",
           "Each (problem, backend, formulation, tol) is one `lcpfric.solve(lcp, backend, "
-          "tol=tol, formulation=…, time_limit=5)` (0.5 s for \"direct\", nonconvex at μ > 0 "
-          "on every problem here, where a solver that does not refuse it runs to its own "
-          "limit); no `accuracy=`, so a QP backend's inner "
+          "tol=tol, formulation=…, time_limit=5)`; \"direct\", nonconvex at μ > 0 on every "
+          "problem here (a solver that does not refuse it runs to its own limit), only at "
+          "1e-2 and 1e-10, once, with `time_limit=0.5`; no `accuracy=`, so a QP backend's inner "
           "tolerance is `tol` itself, which `lcpfric.backends.native` turns into each "
           "solver's settings (floored: OSQP and SCS 1e-9, Clarabel, cvxpy's Clarabel and "
           "HiGHS 1e-10, ProxQP 1e-12; the table's `native` column gives them). "
@@ -334,7 +343,7 @@ def report(df: pd.DataFrame, png: str | None = PNG) -> str:
           "the largest of ‖M‖∞·max(−w, 0), max(−z, 0) and |min(‖M‖∞ w, z)|, over S; a "
           "certified row whose check exceeds 10 × tol is **found but wrong**. **Time**: "
           "wall time of the whole call (certificate included), minimum of 3 runs (a solve "
-          "of 0.25 s or more: one run; column `repeats` of the table); setup and solve "
+          "of 0.1 s or more: one run; column `repeats` of the table); setup and solve "
           "parts are in the table for the QP backends, which report them. Shifted "
           f"geometric mean: exp(mean log(t + s)) − s with s = {SHIFT * 1e3:g} ms, over "
           "every problem of the setting (failed solves at the time they took).", ""]
@@ -366,7 +375,8 @@ def _headline_section(hist: pd.DataFrame, order) -> list[str]:
           "largest tol with ✓; *every tighter too from*: the largest tol from which every "
           "tighter one is ✓ as well (the ladder is not monotone). Time ratio: the whole "
           "history's wall time (minimum of 3 runs) over Lemke's at 1e-12 in the same case "
-          f"(Lemke's own rows: {lem_ratio}, the noise).", "",
+          f"(Lemke's own rows, Lemke at that tol over Lemke at 1e-12: {lem_ratio}; the "
+          "noise, and the stepper's work, which depends on tol).", "",
           f"- {len(repro)} of {len(qp)} QP settings reproduce Lemke's events at some "
           "tolerance" + (": " + ", ".join(
               f"{f['setting']} from {_tol(f['loose'])} (×{_g(f['ratio'], '.3g')})"
@@ -421,7 +431,8 @@ def _solve_sections(sol: pd.DataFrame, order, png) -> list[str]:
                "point each backend returned, found or not), its y the shifted geometric "
                f"mean (shift {SHIFT * 1e3:g} ms) of the wall time per solve. Filled: every "
                "problem of the group found; hollow: at least one not (a failed solve's "
-               "returned point; 1 when it returned nothing usable, w = 0). Lemke is one "
+               "returned point; 1 when it returned nothing usable, w = 0; errors above 10 "
+               "drawn at 10). Lemke is one "
                "star: its answer does not depend on tol, and its error against its own "
                f"reference is 0, drawn at {FLOOR:g}; errors below the dotted line (1e-16) "
                "are round-off.*", ""]
