@@ -378,8 +378,9 @@ def _headline_section(hist: pd.DataFrame, order) -> list[str]:
           f"(Lemke's own rows, Lemke at that tol over Lemke at 1e-12: {lem_ratio}; the "
           "noise, and the stepper's work, which depends on tol).", "",
           f"- {len(repro)} of {len(qp)} QP settings reproduce Lemke's events at some "
-          "tolerance" + (": " + ", ".join(
-              f"{f['setting']} from {_tol(f['loose'])} (×{_g(f['ratio'], '.3g')})"
+          "tolerance (the loosest such, and the time ratio there; not necessarily at every "
+          "tighter one: see the ladder)" + (": " + ", ".join(
+              f"{f['setting']} at {_tol(f['loose'])} (×{_g(f['ratio'], '.3g')})"
               for f in repro) if repro else "") + ".",
           f"- Never at any tolerance: {', '.join(never) if never else 'none'}.", "",
           markdown_table(rows), ""]
