@@ -139,8 +139,9 @@ def test_increment_from_a_state_uses_the_lcps_r(qp_backend, tolerance):
 # --------------------------------------------------------------------------- direct at μ > 0
 @pytest.mark.parametrize("m", [0, 1])
 def test_direct_at_mu_positive_never_passes_a_wrong_answer(qp_backend, m, tolerance):
-    """What each convex solver does on the indefinite QP (45)–(47) is recorded; a "found"
-    must still be a true LCP solution (it happens on tiny instances), never a KKT point."""
+    """The QP (45)–(47) is indefinite at μ > 0 (H = M + Mᵀ has a negative eigenvalue):
+    every QP backend refuses it before its solver runs (Status.NONCONVEX, said so), and
+    nothing it returns passes as found."""
     prob = random_friction_problem(10, 0.5, m=m, seed=5)
     lcp = prob.lcp()
     ref = lcpfric.solve(lcp, "lemke")
@@ -150,8 +151,10 @@ def test_direct_at_mu_positive_never_passes_a_wrong_answer(qp_backend, m, tolera
           f"(native {sol.extras.get('native_status')}) natural={sol.residuals.natural:.2e} "
           f"wᵀz={float(sol.w @ sol.z):.2e}")
     check(tolerance, qp_backend, prob, lcp, sol, ref, "direct μ=0.5")
-    if qp_backend == "cvxpy":  # the DCP check refuses the model: a feature
-        assert sol.status is Status.NONCONVEX and sol.extras["native_status"] == "DCPError"
+    H = lcp.M + lcp.M.T
+    assert np.linalg.eigvalsh(H).min() < 0  # indefinite, checked here independently
+    assert sol.status is Status.NONCONVEX and not sol.found
+    assert sol.extras["native_status"] == "nonconvex Hessian"
 
 
 # --------------------------------------------------------------------------- Siconos fc2d

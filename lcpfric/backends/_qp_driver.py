@@ -9,6 +9,7 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+import scipy.linalg as sla
 
 from ..errors import InputError
 from ..lcp import LCP
@@ -48,6 +49,27 @@ def _formulation(lcp: LCP, formulation: str | None, warm_start: object):
         return Saxce(lcp)
     f = lcp.layout.forces(np.asarray(prev), np.asarray(warm_start.z))
     return Saxce(lcp, lcp.layout.mu * np.abs(f.D_T))
+
+
+def _check_convex(qp) -> None:
+    """Raise :class:`NonConvex` unless the Hessian of ``qp`` is positive semidefinite to
+    round-off: the QP (45)–(47) is nonconvex for every μ > 0, and a convex solver given it
+    may run to its limit, stop on a numerical error, or claim a point the certificate then
+    rejects; one check here makes every backend refuse it the same way, before its solver
+    runs. ``H + τ I`` (τ = 1e-10 of ``H``'s largest entry: the round-off of a semidefinite
+    ``H`` formed from data) has a Cholesky factor iff every eigenvalue of ``H`` is > −τ."""
+    H = qp.H.toarray() if hasattr(qp.H, "toarray") else np.asarray(qp.H, dtype=float)
+    H = 0.5 * (H + H.T)
+    scale = float(np.abs(H).max(initial=0.0))
+    if scale == 0.0:
+        return
+    try:
+        sla.cholesky(H + 1e-10 * scale * np.eye(H.shape[0]), lower=True, check_finite=False,
+                     overwrite_a=True)
+    except np.linalg.LinAlgError:
+        raise NonConvex("the direct QP (45)–(47) is nonconvex: H = M + Mᵀ has a negative "
+                        "eigenvalue (as for every μ > 0); use formulation='tresca' or "
+                        "'saxce'", "nonconvex Hessian") from None
 
 
 def solve_with(
@@ -97,6 +119,8 @@ def solve_with(
         reused = True
     else:
         try:
+            if form.name == Formulation.DIRECT.value:
+                _check_convex(qp)
             inner = make_inner(qp, eps, max_iter)
         except NonConvex as exc:
             n = lcp.n

@@ -42,6 +42,7 @@ import time
 
 import cvxpy as cp
 import numpy as np
+from scipy.sparse.linalg import ArpackNoConvergence
 
 from ..errors import InputError
 from ..solution import Status
@@ -142,7 +143,13 @@ class Inner:
             cons.append(x[np.flatnonzero(mub)] <= self.par["ub"])
         self.x = x
         self.problem = cp.Problem(cp.Minimize(obj), cons)
-        if not self.problem.is_dcp():
+        try:
+            dcp = self.problem.is_dcp()
+        except ArpackNoConvergence:  # cvxpy's test of H ≥ 0 could not decide
+            raise NonConvex("cvxpy: could not decide whether the Hessian is positive "
+                            "semidefinite (ARPACK did not converge), so no solver is called",
+                            "ArpackNoConvergence") from None
+        if not dcp:
             raise NonConvex("cvxpy: the QP is not DCP (its Hessian is not positive "
                             "semidefinite), so no solver is called", "DCPError")
         self._set()

@@ -14,7 +14,9 @@ Formulations (``formulation=``):
 
 ``"direct"``
     The QP (45)–(47): ``min wᵀ(M w + r)`` s.t. ``M w + r ≥ 0``, ``w ≥ 0``, i.e.
-    ``H = M + Mᵀ``, ``g = r``, ``C = M``, ``l = −r``. Convex only for μ = 0.
+    ``H = M + Mᵀ``, ``g = r``, ``C = M``, ``l = −r``. Convex only for μ = 0: the driver
+    checks ``H`` (a shifted Cholesky factorization) and returns ``Status.NONCONVEX`` before
+    any solver runs when it is indefinite, so every backend refuses it alike.
 ``"tresca"``
     The fixed point on the slip bound ``g = μ P``: each iteration the convex QP in
     ``F = (P, S_T)``::
