@@ -32,8 +32,8 @@ minimum over ``REPEATS`` = 3 runs, except that a solve whose first run takes ``O
 would take the default grid past 20 minutes here. Every case runs on one BLAS thread. The
 library's time limit is ``TIME_LIMIT`` = 5 s per solve. "direct" is nonconvex at μ > 0,
 which every problem here has: it runs at ``DIRECT_TOLS`` (1e-2 and the default 1e-10)
-only, once, with a time limit of 0.5 s (a solver that does not refuse it runs to its own
-limits; the row's outcome, not its time, is the point).
+only, once, with a time limit of 0.5 s (the library refuses it as nonconvex before any
+solver runs; the row's outcome, not its time, is the point).
 
 Headline, Example 1 (paper mesh): ``lcpfric.scenes.layer.run(scene, backend, tol=...,
 formulation=...)`` (tresca and saxce: direct is
@@ -93,9 +93,9 @@ REF_TOL = 1e-12  # Lemke's reference
 REPEATS = 3
 ONCE_ABOVE = 0.1  # seconds: a solve this slow is timed once
 TIME_LIMIT = 5.0  # the library's time limit per solve (seconds)
-#: "direct" is nonconvex at μ > 0, which every problem here has: a solver that does not
-#: refuse it runs to its own limits (OSQP's 100 000 iterations: 2–3 s on Example 1), so it
-#: gets less time; the outcome, not the time, is what those rows measure
+#: "direct" is nonconvex at μ > 0, which every problem here has: the library refuses it
+#: before any solver runs (a solver given it ran to its own limits: OSQP's 100 000
+#: iterations, 2–3 s on Example 1), so a short limit; the outcome is what those rows measure
 DIRECT_TIME_LIMIT = 0.5
 #: ... and only at the loosest tolerance and the library's default: its outcome does not
 #: follow the tolerance (measured on Example 1 and the punch, k = 20, at all six), and at six

@@ -331,7 +331,7 @@ def report(df: pd.DataFrame, png: str | None = PNG) -> str:
           "for comparison with each other (ratios), not absolute.", "",
           "Each (problem, backend, formulation, tol) is one `lcpfric.solve(lcp, backend, "
           "tol=tol, formulation=…, time_limit=5)`; \"direct\", nonconvex at μ > 0 on every "
-          "problem here (a solver that does not refuse it runs to its own limit), only at "
+          "problem here (the library refuses it as nonconvex before any solver runs), only at "
           "1e-2 and 1e-10, once, with `time_limit=0.5`; no `accuracy=`, so a QP backend's inner "
           "tolerance is `tol` itself, which `lcpfric.backends.native` turns into each "
           "solver's settings (floored: OSQP and SCS 1e-9, Clarabel, cvxpy's Clarabel and "
