@@ -46,8 +46,12 @@ library's certificate: the largest violation of ``w ≥ 0``, ``z = M w + r ≥ 0
 ``min(w, z) = 0`` (``z`` recomputed from ``w``), relative to ``‖M‖∞‖w‖∞ + ‖r‖∞``, taken
 both as posed and after the study's own equilibration of M (:func:`ruiz`, so that a block
 of small entries, the flexibility next to the unit blocks, is not judged against the large
-ones); the larger of the two counts. A found answer above :data:`INDEPENDENT` is "found but
-wrong", a class that must stay empty.
+ones); the larger of the two is ``indep``. That measure alone passes points far away: as
+‖w‖ → ∞ along a ray its scale grows with ‖w‖ (on the LCP of μ = 0.05, which has no
+solution, Clarabel's direct QP stops at ‖w‖∞ ≈ 9e22 with ``indep`` ≈ 7e-23). So the same
+violation is also taken relative to ``‖r‖∞`` alone (``indep_data``, as posed and
+equilibrated; none when r = 0). A found answer with either above :data:`INDEPENDENT` is
+"found but wrong", a class that must stay empty.
 
 Threshold :data:`INDEPENDENT` = 1e-6. A correct answer's violation is round-off: the basic
 values solve a linear system to about n·u·(‖M‖‖w‖ + ‖r‖), 465 × 1.1e-16 ≈ 5e-14 here, and a
@@ -58,8 +62,8 @@ violation of 1e-6 of the problem's whole scale is no round-off and no tolerance 
 backend: an answer that far off is wrong.
 
 Run: ``lcpfric study stability`` (980 cases with the ten backends installed here), or
-``python studies/stability.py [--quick]`` (--quick: μ ∈ {0.5, 5}, refine 1, E ratio
-{1, 1e4}, s ∈ {1e-8, 1, 1e8}, the two spring kinds; a subset of the same cases, journaled
+``python studies/stability.py [--quick]`` (--quick: μ = 5, refine 1, E ratio 1e4,
+s ∈ {1e-8, 1e8}, the two spring kinds, no "direct": 171 of the same cases, journaled
 alike). A solve that outlives its ``time_limit`` (``SOLVE_SECONDS``) or the alarm
 (``CASE_SECONDS``, for solvers with no time limit of their own) is "time or work limit".
 Results: ``studies/results/stability.{jsonl,csv,md}`` and ``stability.png``.
@@ -324,12 +328,14 @@ def ruiz(M: np.ndarray, sweeps: int = RUIZ_SWEEPS) -> tuple[np.ndarray, np.ndarr
 
 def _normwise(M, r, w) -> dict:
     z = M @ w + r
-    scale = float(np.abs(M).sum(axis=1).max() * np.abs(w).max() + np.abs(r).max())
+    r_inf = float(np.abs(r).max())
+    scale = float(np.abs(M).sum(axis=1).max() * np.abs(w).max() + r_inf)
     parts = dict(w_negative=float(max(0.0, -w.min())), z_negative=float(max(0.0, -z.min())),
                  complementary=float(np.max(np.minimum(np.maximum(w, 0), np.maximum(z, 0)))))
     worst = max(parts.values())
     rel = 0.0 if worst == 0 else (worst / scale if scale > 0 else np.inf)
-    return dict(relative=rel, scale=scale, **parts)
+    data = 0.0 if worst == 0 else (worst / r_inf if r_inf > 0 else np.nan)
+    return dict(relative=rel, data=data, scale=scale, **parts)
 
 
 @functools.cache
@@ -338,19 +344,28 @@ def _ruiz_of(axis, value):
 
 
 def violation(M, r, w, scales=None) -> dict:
-    """The independent check of ``w`` (module docstring): ``raw`` as posed, ``eq`` in the
-    equilibrated units ``diag(d_r) M diag(d_c)`` (``w / d_c``), and ``worst`` of the two,
-    each the largest violation of w ≥ 0, z = M w + r ≥ 0, min(w, z) = 0 over
-    ‖M‖∞‖w‖∞ + ‖r‖∞."""
+    """The independent check of ``w`` (module docstring): the largest violation of w ≥ 0,
+    z = M w + r ≥ 0, min(w, z) = 0 over ‖M‖∞‖w‖∞ + ‖r‖∞ as posed (``raw``) and in the
+    equilibrated units ``diag(d_r) M diag(d_c)``, ``w / d_c`` (``eq``), ``worst`` the larger;
+    ``data``: the larger of the same violations over ‖r‖∞ alone (NaN when r = 0);
+    ``which``: the condition that is violated most."""
     w = np.asarray(w, dtype=float)
     d_r, d_c = ruiz(M) if scales is None else scales
     raw = _normwise(M, r, w)
     eq = _normwise(d_r[:, None] * M * d_c[None, :], d_r * r, w / d_c)
+    data = np.nan if np.isnan(raw["data"]) else max(raw["data"], eq["data"])
     return dict(raw=raw["relative"], eq=eq["relative"],
-                worst=max(raw["relative"], eq["relative"]),
+                worst=max(raw["relative"], eq["relative"]), data=data,
                 which=max(("w_negative", "z_negative", "complementary"),
                           key=lambda k: max(raw[k] / raw["scale"] if raw["scale"] else 0,
                                             eq[k] / eq["scale"] if eq["scale"] else 0)))
+
+
+def wrong(v: dict) -> bool:
+    """Whether the independent check refuses a point (either measure above the
+    threshold)."""
+    return not (v["worst"] <= INDEPENDENT and (np.isnan(v["data"]) or
+                                               v["data"] <= INDEPENDENT))
 
 
 # --------------------------------------------------------------------------- a case
@@ -360,16 +375,17 @@ def cases(quick: bool = False) -> list[dict]:
     for axis, values in axes.items():
         for v in values:
             for b in lcpfric.available_backends():
-                for f in (("pivoting",) if b == "lemke" else FORMULATIONS):
+                forms = FORMULATIONS[:2] if quick else FORMULATIONS  # direct: the slow part
+                for f in (("pivoting",) if b == "lemke" else forms):
                     out.append(dict(axis=axis, value=v, backend=b, formulation=f))
     return out
 
 
-def classify(sol, wrong: bool) -> str:
+def classify(sol, is_wrong: bool) -> str:
     """The outcome class of a Solution (module docstring)."""
     S = lcpfric.Status
     if sol.found:
-        return "found but wrong" if wrong else "solved"
+        return "found but wrong" if is_wrong else "solved"
     if sol.status is S.CERTIFICATE_FAILED:
         return "claimed solved, rejected"
     if sol.status in (S.TIME_LIMIT, S.ITERATION_LIMIT):
@@ -392,6 +408,10 @@ def _nearest(lcp, w) -> float | None:
     return best
 
 
+def _one_line(msg) -> str:
+    return " ".join(str(msg or "").split())
+
+
 def run_case(case: dict) -> dict:
     """One backend with one formulation on one problem; every failure is the row's outcome."""
     lcp, facts = problem(case["axis"], case["value"])
@@ -410,18 +430,23 @@ def run_case(case: dict) -> dict:
                           message=str(exc), wall_s=time.perf_counter() - t0)
     except Exception as exc:  # recorded: the class "exception"
         return row | dict(outcome="exception", solve_status="", error_type=type(exc).__name__,
-                          message=str(exc)[:300], wall_s=time.perf_counter() - t0)
+                          message=_one_line(exc)[:300], wall_s=time.perf_counter() - t0)
     wall = time.perf_counter() - t0
     v = violation(lcp.M, lcp.r, sol.w, _ruiz_of(case["axis"], case["value"]))
-    wrong = not v["worst"] <= INDEPENDENT
+    bad = wrong(v)
     its = sol.iterations
+    extra = {}
+    if lcp.n <= 14 and lcp.layout is not None:  # which solution (the spring kinds)
+        extra["P_node0"] = float(lcp.layout.forces(sol.w, sol.z).P[0])
     return row | dict(
-        outcome=classify(sol, wrong), solve_status=sol.status.value,
+        outcome=classify(sol, bad), solve_status=sol.status.value,
         backend_status=str(sol.extras.get("backend_status", "")), found=bool(sol.found),
-        error_type="", message=(sol.message or "")[:300], certificate=cert,
-        indep_raw=v["raw"], indep_eq=v["eq"], indep=v["worst"], indep_which=v["which"],
-        independent_ok=not wrong, iterations=its if isinstance(its, int) else str(its),
-        wall_s=wall, nearest=_nearest(lcp, sol.w) if sol.found else None)
+        error_type="", message=_one_line(sol.message)[:300], certificate=cert,
+        indep_raw=v["raw"], indep_eq=v["eq"], indep=v["worst"], indep_data=v["data"],
+        indep_which=v["which"], independent_ok=not bad, w_inf=float(np.abs(sol.w).max()),
+        r_inf=float(np.abs(lcp.r).max()),
+        iterations=its if isinstance(its, int) else str(its), wall_s=wall,
+        nearest=_nearest(lcp, sol.w) if sol.found else None, **extra)
 
 
 STUDY = Study("stability", cases, run_case, report,

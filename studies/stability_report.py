@@ -24,14 +24,16 @@ AXES = {"μ": ("0.05", "0.1", "0.3", "0.5", "1", "2", "5", "20"), "mesh": ("1", 
         "E ratio": ("1", "10", "100", "1000", "10000"), "force unit × s": SCALES,
         "data × s": SCALES, "kind": KINDS}
 #: The --quick subset (the same case ids as the full grid's).
-QUICK = {"μ": ("0.5", "5"), "mesh": ("1",), "E ratio": ("1", "10000"),
-         "force unit × s": ("1e-08", "1", "1e+08"), "data × s": ("1e-08", "1", "1e+08"),
+QUICK = {"μ": ("5",), "mesh": ("1",), "E ratio": ("10000",),
+         "force unit × s": ("1e-08", "1e+08"), "data × s": ("1e-08", "1e+08"),
          "kind": KINDS[-2:]}
 FORMULATIONS = ("tresca", "saxce", "direct")
 #: The independent check's threshold on a found answer (stability.py's docstring).
 INDEPENDENT = 1e-6
 #: Axis values at which the LCP has no solution (known from the data, not from a solver).
 NO_SOLUTION = {("μ", "0.05"): "Q = 2.353 P₀a > μ ΣP = 1.6 P₀a: the layer slides away"}
+#: The base problem's value on each axis: those rows are the same LCP.
+BASE = {"μ": "0.5", "mesh": "1", "E ratio": "1", "force unit × s": "1", "data × s": "1"}
 CLASSES = ("solved", "found but wrong", "claimed solved, rejected", "time or work limit",
            "failed, said so", "exception")
 COLOURS = ("#4caf50", "#000000", "#ff9800", "#7e57c2", "#ef9a9a", "#5d4037")
@@ -75,6 +77,8 @@ def _rows(df: pd.DataFrame) -> list[tuple[str, str]]:
 def _label(df: pd.DataFrame, axis: str, value: str) -> str:
     name = value if axis == "kind" else f"{axis} = {value}" if axis != "mesh" \
         else f"refine {value}"
+    if BASE.get(axis) == value:
+        name += " (base)"
     if (axis, value) in NO_SOLUTION:
         name += " (no solution)"
     h = df[(df.axis == axis) & (df.value.astype(str) == value)]
@@ -194,7 +198,7 @@ def notes(df: pd.DataFrame) -> list[str]:
     d = df[(df.formulation == "direct")]
     if len(d):
         cl = d.outcome.value_counts()
-        st = d.solve_status.value_counts()
+        st = d.solve_status.replace("", "(raised)").value_counts()
         out.append("- **formulation \"direct\"** (nonconvex at μ > 0): "
                    + ", ".join(f"{int(n)} {c}" for c, n in cl.items()) + "; statuses "
                    + ", ".join(f"{s} {int(n)}" for s, n in st.items()) + ".")
@@ -304,7 +308,8 @@ def report(df: pd.DataFrame, png: str | None = PNG) -> str:
                    "(no letter) solved; W black: found but wrong; C orange: claimed solved "
                    "by the backend, rejected by the certificate; T purple: time or work "
                    "limit; F pink: failed and said so; E brown: exception. (no solution): "
-                   "the LCP has none, so F is the right answer there.*", ""]
+                   "the LCP has none, so F is the right answer there; (base): the base "
+                   "problem itself (the same LCP on every axis).*", ""]
         md += ["## Where each method fails, and why", "",
                "Reasons as the library reports them (numbers dropped to group them).", ""]
         md += failures(ok, rows) + [""]

@@ -56,8 +56,9 @@ def test_lemke_solves_the_unique_two_node_problem(study, module):
     lcp, _ = module.problem("kind", "two nodes, μ = 0.75 μ_c")
     assert len(enumerate_lcp(lcp)) >= 1 and row["solutions"] == 1
     assert row["nearest"] <= 1e-12
-    # a basic solution of a 6 × 6 system computed by LU: its violation is round-off,
-    # n·u·(condition of the basis ≤ 10 here) ≈ 7e-15; 1e-13 leaves a margin of 15
+    # a basic solution of a 6 × 6 system computed by LU: its violation is round-off, at
+    # most about n·u·cond(basis) = 6 · 1.1e-16 · 107 ≈ 7e-14 (the basis Lemke ends on has
+    # condition number 107; measured: 8e-17)
     assert row["indep"] <= 1e-13
     assert row["mu"] == pytest.approx(0.75 * row["mu_c"], rel=1e-12)
 
