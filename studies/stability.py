@@ -56,15 +56,25 @@ equilibrated; none when r = 0). A found answer with either above :data:`INDEPEND
 Threshold :data:`INDEPENDENT` = 1e-6. A correct answer's violation is round-off: the basic
 values solve a linear system to about n·u·(‖M‖‖w‖ + ‖r‖), 465 × 1.1e-16 ≈ 5e-14 here, and a
 certified answer is within its certificate tolerance (≤ 1e-7, HiGHS') of each row's own
-terms ``Σ|M_ij||w_j| + |r_i|`` ≤ ‖M‖∞‖w‖∞ + ‖r‖∞ or of the problem's scale of that row; the
-measured violations of found answers stay below 1e-8 (the report gives the largest). A
-violation of 1e-6 of the problem's whole scale is no round-off and no tolerance of any
-backend: an answer that far off is wrong.
+terms ``Σ|M_ij||w_j| + |r_i|`` ≤ ‖M‖∞‖w‖∞ + ‖r‖∞ or of the problem's scale of that row. In
+the committed run the found answers reach 1.6e-10 (Clarabel, saxce, E ratio 1e3) on the
+first measure and 1.5e-9 on the second; every other backend stays ≤ 3.2e-16. A violation
+of 1e-6 of the problem's whole scale is no round-off and no tolerance of any backend: an
+answer that far off is wrong.
 
-Run: ``lcpfric study stability`` (980 cases with the ten backends installed here), or
+The two-node system (``SPRING``): μ_c = 2 (:func:`critical_mu`: node 0's own
+``B_nn / |B_nt|``; the coupled statuses give no smaller root). At this load node 0's gap
+closes exactly with no force on it: at μ = 0.75 μ_c the one solution has node 0 grazing
+(P₀ = 0, D_n = 0 to round-off, sliding by D_T = −0.2); at μ = 1.5 μ_c a second appears,
+node 0 sticking in contact (P₀ = 0.3, S_T = 0.7 < μP₀ = 0.9). Both kinds are therefore
+degenerate as well.
+
+Run: ``lcpfric study stability`` (980 cases with the ten backends installed here; 13 min
+56 s wall serially on a 2-core machine shared with other jobs, load 3 to 5, measured with
+``time``; 11 min 52 s in an earlier run of the same grid), or
 ``python studies/stability.py [--quick]`` (--quick: μ = 5, refine 1, E ratio 1e4,
 s ∈ {1e-8, 1e8}, the two spring kinds, no "direct": 171 of the same cases, journaled
-alike). A solve that outlives its ``time_limit`` (``SOLVE_SECONDS``) or the alarm
+alike; 19 s). A solve that outlives its ``time_limit`` (``SOLVE_SECONDS``) or the alarm
 (``CASE_SECONDS``, for solvers with no time limit of their own) is "time or work limit".
 Results: ``studies/results/stability.{jsonl,csv,md}`` and ``stability.png``.
 """

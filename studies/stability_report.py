@@ -90,7 +90,7 @@ def _label(df: pd.DataFrame, axis: str, value: str) -> str:
 def _pattern(msg: str) -> str:
     """A failure message with its numbers and trailing details dropped, for grouping."""
     msg = str(msg or "").split("; best point returned")[0].split("; no usable iterate")[0]
-    msg = re.sub(r"[-+]?\d+(\.\d+)?(e[-+]?\d+)?", "#", msg)
+    msg = re.sub(r"[-+]?\d+(\.\d+)?(e[-+]?\d+)?", "#", " ".join(msg.split()))
     return msg.strip()[:110]
 
 
@@ -145,12 +145,19 @@ def failures(df: pd.DataFrame, rows: list[tuple[str, str]]) -> list[str]:
     return out
 
 
+def passes(df: pd.DataFrame) -> pd.Series:
+    """Whether each row's answer passes the independent check (both measures; the one
+    relative to ‖r‖∞ is absent when r = 0)."""
+    d = df.indep_data.astype(float) if "indep_data" in df else pd.Series(np.nan, df.index)
+    return (df.indep.astype(float) <= INDEPENDENT) & (d.isna() | (d <= INDEPENDENT))
+
+
 def headline(df: pd.DataFrame) -> list[str]:
     found = df[df.found.astype(str) == "True"] if "found" in df else df.iloc[:0]
     wrong = df[df.outcome == "found but wrong"]
     out = [f"**Found but wrong: {len(wrong)}** of {len(found)} answers the library's "
            f"certificate accepted (independent check above {INDEPENDENT:g} of "
-           "‖M‖∞‖w‖∞ + ‖r‖∞, as posed or equilibrated)."]
+           "‖M‖∞‖w‖∞ + ‖r‖∞ or of ‖r‖∞, as posed or equilibrated)."]
     if len(found):
         j = found.indep.astype(float).idxmax()
         r = found.loc[j]
@@ -159,6 +166,13 @@ def headline(df: pd.DataFrame) -> list[str]:
                     f"{_label(df, r.axis, str(r.value))}); by backend: "
                     + ", ".join(f"`{b}` {_g(found.indep[found.backend == b].astype(float).max())}"
                                 for b in _backends(found)) + ".")
+        if "indep_data" in found:
+            dd = found.indep_data.astype(float)
+            if dd.notna().any():
+                r = found.loc[dd.idxmax()]
+                out[-1] += (f" Relative to ‖r‖∞ alone the largest is {_g(dd.max())} "
+                            f"(`{r.backend}` {r.formulation}, "
+                            f"{_label(df, r.axis, str(r.value))}).")
     for _, r in wrong.iterrows():
         out.append(f"- found but wrong: `{r.backend}` {r.formulation} on "
                    f"{_label(df, r.axis, str(r.value))}: independent {_g(r.indep)} "
@@ -168,7 +182,7 @@ def headline(df: pd.DataFrame) -> list[str]:
         f"{c} {int(counts.get(c, 0))}" for c in CLASSES) + "."]
     rej = df[df.outcome == "claimed solved, rejected"]
     if len(rej):
-        good = rej[rej.indep.astype(float) <= INDEPENDENT]
+        good = rej[passes(rej)]
         out[-1] += (f" Of the {len(rej)} answers a backend claimed and the certificate "
                     f"rejected, {len(good)} pass the independent check (the certificate, "
                     "which judges every row on its own scale, is the stricter test).")
@@ -190,11 +204,42 @@ def notes(df: pd.DataFrame) -> list[str]:
             continue
         solved = h[h.outcome == "solved"]
         near = solved.nearest.astype(float)
-        out.append(f"- **{kind}**: μ_c = {h.mu_c.iloc[0]:.6g} from the data "
-                   f"(`critical_mu`), μ = {h.mu.iloc[0]:.6g}; enumeration finds "
-                   f"{int(h.solutions.iloc[0])} distinct solution(s); "
-                   f"{len(solved)} of {len(h)} backend runs solve it, each answer within "
-                   f"{_g(near.max())} (relative force distance) of an enumerated solution.")
+        line = (f"- **{kind}**: μ_c = {h.mu_c.iloc[0]:.6g} from the data "
+                f"(`critical_mu`), μ = {h.mu.iloc[0]:.6g}; enumeration finds "
+                f"{int(h.solutions.iloc[0])} distinct solution(s); "
+                f"{len(solved)} of {len(h)} backend runs solve it, each answer within "
+                f"{_g(near.max())} (relative force distance) of an enumerated solution")
+        if "P_node0" in solved and len(solved):
+            by = {}
+            for _, r in solved.iterrows():
+                by.setdefault(round(float(r.P_node0), 9) + 0.0, []).append(
+                    f"`{r.backend}`" + ("" if r.formulation == "pivoting"
+                                        else f" {r.formulation}"))
+            line += "; node 0's normal force in the answers: " + "; ".join(
+                f"P₀ = {p:.6g} ({len(v)}: {', '.join(v)})" for p, v in sorted(by.items()))
+        out.append(line + ".")
+    ex = df[df.outcome == "exception"]
+    if len(ex):
+        grp = ex.groupby(["backend", "formulation", "error_type"]).size()
+        out.append("- **Exceptions** (a backend is to raise nothing for a failed solve, "
+                   "`lcpfric.backends`' contract item 4): " + "; ".join(
+                       f"`{b}` {f}: {t} in {n} cases" for (b, f, t), n in grp.items()) + ".")
+    rej = df[df.outcome == "claimed solved, rejected"]
+    rej = rej[passes(rej)]
+    if len(rej):
+        out.append("- **Claimed solved, rejected, yet passing the independent check** "
+                   "(judged on ‖M‖∞‖w‖∞ + ‖r‖∞, while the certificate judges each row on "
+                   "its own scale): " + "; ".join(
+                       f"`{r.backend}` {r.formulation} on {_label(df, r.axis, str(r.value))} "
+                       f"(certificate {_g(r.certificate)}, independent {_g(r.indep)}, "
+                       f"over ‖r‖∞ {_g(r.get('indep_data'))})"
+                       for _, r in rej.iterrows()) + ".")
+    z = df[(df.axis == "kind") & (df.value == "r = 0") & (df.outcome != "solved")]
+    if len(z):
+        out.append("- **r = 0** (the solution is zero forces, w = 0 up to equal q⁺ = q⁻; "
+                   "with no data to give a scale the certificate judges round-off against "
+                   "itself): not solved by " + ", ".join(
+                       f"`{r.backend}` {r.formulation}" for _, r in z.iterrows()) + ".")
     d = df[(df.formulation == "direct")]
     if len(d):
         cl = d.outcome.value_counts()
@@ -255,7 +300,9 @@ def figure(df: pd.DataFrame, rows: list[tuple[str, str]], png: str) -> None:
             ax.set_yticks(range(len(rows)), [""] * len(rows))
     fig.suptitle("Outcome per backend (panels), formulation (columns) and problem (rows; "
                  "thick lines separate the axes)", fontsize=9)
-    fig.legend(handles=[Patch(color=c, label=f"{m + '  ' if m else ''}{n}")
+    count = df.outcome.value_counts()
+    fig.legend(handles=[Patch(facecolor=c, edgecolor="#9e9e9e",
+                              label=f"{m + '  ' if m else ''}{n} ({int(count.get(n, 0))})")
                         for n, c, m in zip(CLASSES, COLOURS, MARKS, strict=True)],
                loc="lower center", ncol=len(CLASSES), fontsize=7, frameon=False)
     fig.savefig(png, dpi=130)
@@ -272,6 +319,7 @@ def detail_table(df: pd.DataFrame, rows) -> str:
         "problem": _label(df, r.axis, str(r.value)), "backend": f"`{r.backend}`",
         "formulation": r.formulation, "outcome": r.outcome, "status": r.solve_status,
         "certificate": _g(r.get("certificate")), "independent": _g(r.get("indep")),
+        "indep. / ‖r‖∞": _g(r.get("indep_data")), "‖w‖∞": _g(r.get("w_inf")),
         "wall (s)": _g(r.get("wall_s"), ".3g"),
         "message": (f"{r.error_type}: " if r.error_type else "")
         + str(r.message or "")[:140].replace("|", "\\|")} for _, r in h.iterrows()])
@@ -293,18 +341,23 @@ def report(df: pd.DataFrame, png: str | None = PNG) -> str:
           "certificate refused it), *time or work limit*, *failed, said so* (another "
           "status), *exception* (the call raised), and *found but wrong* (found, but the "
           "study's independent check, the largest violation of w ≥ 0, z = Mw + r ≥ 0, "
-          f"min(w, z) = 0 over ‖M‖∞‖w‖∞ + ‖r‖∞, as posed or equilibrated, exceeds "
-          f"{INDEPENDENT:g}).", "", "## Headline", ""]
+          f"min(w, z) = 0 over ‖M‖∞‖w‖∞ + ‖r‖∞, or over ‖r‖∞ alone, as posed or "
+          f"equilibrated, exceeds {INDEPENDENT:g}).", "", "## Headline", ""]
     if len(ok):
         md += headline(ok) + ["", "### Solved / cases, per axis", "",
-                              "(μ = 0.05, which has no solution, is left out of the counts.)",
+                              "(μ = 0.05, which has no solution, is left out of the counts. "
+                              "A solve that ends near its time or iteration limit can land "
+                              "either side of it from one run to the next: an earlier run of "
+                              "this grid solved 590 cases, two more than this one, both "
+                              "ProxQP's with the direct formulation.)",
                               "", solved_table(ok, rows), "", "### Notes", ""]
         md += notes(ok) + [""]
         if png:
             figure(ok, rows, png)
             md += [f"![outcomes]({os.path.basename(png)})", "",
                    "*Figure: one panel per backend; columns its formulations (Lemke: "
-                   "pivoting), rows the problems, grouped by axis. Colour and letter: green "
+                   "pivoting), rows the problems, grouped by axis; the legend counts the "
+                   "cases of each class. Colour and letter: green "
                    "(no letter) solved; W black: found but wrong; C orange: claimed solved "
                    "by the backend, rejected by the certificate; T purple: time or work "
                    "limit; F pink: failed and said so; E brown: exception. (no solution): "
