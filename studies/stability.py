@@ -126,31 +126,11 @@ MU_FACTORS = {"two nodes, μ = 0.75 μ_c": 0.75, "two nodes, μ = 1.5 μ_c": 1.5
 # ------------------------------------------------------------------------ problems
 def _layer_two(refine: int = 1, mu: float = 0.5, E_layer: float = E_HALF,
                E_half: float = E_HALF):
-    """Example 1 with its own E per body: ``lcpfric.scenes.layer.layer`` with the layer at
-    ``E_layer`` and the half-plane at ``E_half`` (the same mesh, supports and loads)."""
-    from lcpfric import fem
-    from lcpfric.scenes.layer import _grids
+    """Example 1 with its own E per body: the layer at ``E_layer``, the half-plane at
+    ``E_half`` (the same mesh, supports and loads)."""
+    from lcpfric.scenes.layer import layer
 
-    a, P0, nu, half_length, block = 1.0, 1.0, 0.3, 16.0, 80.0
-    xl, xb, yl, yb = (a * s for s in _grids(half_length, block, int(refine)))
-    m_layer, m_half = fem.block(xl, yl), fem.block(xb, yb)
-    top = m_half.boundaries["top"]
-    mid = m_half.p[0, m_half.facets[:, top]].mean(axis=0)
-    inside = np.abs(mid) < half_length * a
-    m_half = m_half.with_boundaries({"contact": top[inside], "outside": top[~inside]})
-    lay = fem.Body("layer", m_layer, E_layer, nu, rigid=("x", "y", "rz"),
-                   rigid_center=(0.0, a))
-    half = fem.Body("half-plane", m_half, E_half, nu, supports=[
-        fem.Support("bottom", "xy"), fem.Support("left", "x"), fem.Support("right", "x")])
-    model = fem.ContactModel([lay, half], [
-        fem.ContactPair("layer", "bottom", "half-plane", "contact", mu, name="interface")])
-    side = nu / (1.0 - nu) * P0
-    preload = [fem.Pressure("layer", "top", P0), fem.Pressure("layer", "left", side),
-               fem.Pressure("layer", "right", side), fem.Pressure("half-plane", "outside", P0)]
-    tops = lay.boundary_nodes("top")
-    load_node = int(tops[np.argmin(np.abs(m_layer.p[0, tops]))])
-    Q = fem.LoadPattern([fem.NodalForce("layer", (load_node,), (P0 * a, 0.0))], name="Q")
-    return model.problem(preload=preload, scaled=Q, name="layer")
+    return layer(refine=refine, mu=mu, E=E_layer, E_half=E_half).problem
 
 
 def in_units(p, c: float = 1.0):

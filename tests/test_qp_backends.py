@@ -369,3 +369,16 @@ def test_osqp_nonconvexity_escapes_qpsolvers_and_is_caught():
     for name in ("qpsolvers:osqp", "osqp"):
         sol = lcpfric.solve(lcp, name, formulation="direct", polish=False)
         assert sol.status is Status.NONCONVEX and not sol.found
+
+
+def test_no_load_is_solved_by_w_zero(qp_backend):
+    """r ≥ 0 (here r = 0, an unloaded Example 1 LCP with its rigid-body rows): w = 0 is a
+    solution, z = r ≥ 0 and wᵀz = 0, which every QP backend returns without a QP (a solver's
+    round-off around zero has no scale to be judged against)."""
+    from lcpfric.scenes.layer import layer
+
+    lcp = layer().problem.lcp(None, 0.0)
+    zero = lcpfric.LCP(lcp.M, np.zeros(lcp.n), layout=lcp.layout)
+    sol = lcpfric.solve(zero, qp_backend)
+    assert sol.found and sol.status is Status.SOLVED
+    assert np.all(sol.w == 0.0) and np.all(lcp.M @ sol.w + zero.r >= 0)

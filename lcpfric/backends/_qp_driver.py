@@ -110,6 +110,15 @@ def solve_with(
     eps = ACCURACY[accuracy] if accuracy is not None else tol
     outer_tol = max(tol, eps) if outer_tol is None else outer_tol
     form = _formulation(lcp, formulation, warm_start)
+    if np.all(lcp.r >= 0):
+        # w = 0 solves it (z = r ≥ 0, wᵀz = 0), and no QP needs to find it: with no load a
+        # solver's answer is round-off around zero, which a scale-free certificate must
+        # judge against nothing (the Clarabel family fails r = 0 so)
+        return BackendResult(w=np.zeros(lcp.n), z=np.array(lcp.r, dtype=float),
+                             status=Status.SOLVED, message="r ≥ 0: w = 0 is a solution",
+                             extras=dict(formulation=form.name, trivial=True),
+                             iterations=dict(outer=0, inner=0),
+                             solve_time=dict(setup=time.perf_counter() - t0, solve=0.0))
     qp = form.qp()
     key = (backend, form.name, eps, max_iter, settings_key)
     state = getattr(warm_start, "factor", None)

@@ -149,7 +149,7 @@ def _grids(half_length: float, block: float, refine: int):
 
 def layer(*, refine: int = 1, lambda1: float = LAMBDA1, mu: float = 0.5, E: float = 200000.0,
           nu: float = 0.3, a: float = 1.0, P0: float = 1.0, half_length: float = 16.0,
-          block: float = 80.0, name: str = "layer") -> LayerScene:
+          block: float = 80.0, name: str = "layer", E_half: float | None = None) -> LayerScene:
     """Build Example 1 (see the module docstring for every modelling choice).
 
     Parameters
@@ -163,6 +163,8 @@ def layer(*, refine: int = 1, lambda1: float = LAMBDA1, mu: float = 0.5, E: floa
         depend on them; defaults 1).
     half_length : the layer spans ``|x| ≤ half_length·a`` (> 2).
     block : the half-plane block's half-width and depth in units of ``a`` (> half_length).
+    E_half : the half-plane's Young's modulus, when it differs from the layer's ``E``
+        (default: ``E``, both bodies alike, as in the paper).
 
     Returns
     -------
@@ -172,7 +174,8 @@ def layer(*, refine: int = 1, lambda1: float = LAMBDA1, mu: float = 0.5, E: floa
     """
     if not (isinstance(refine, int | np.integer) and refine >= 1):
         raise InputError(f"refine: must be an integer ≥ 1, got {refine!r}")
-    for nm, v in dict(lambda1=lambda1, E=E, a=a, P0=P0).items():
+    E_half = E if E_half is None else E_half
+    for nm, v in dict(lambda1=lambda1, E=E, E_half=E_half, a=a, P0=P0).items():
         if not (np.isfinite(v) and v > 0):
             raise InputError(f"{nm}: must be finite and > 0, got {v!r}")
     if not (np.isfinite(mu) and mu >= 0):
@@ -188,7 +191,7 @@ def layer(*, refine: int = 1, lambda1: float = LAMBDA1, mu: float = 0.5, E: floa
     inside = np.abs(mid) < half_length * a
     m_half = m_half.with_boundaries({"contact": top[inside], "outside": top[~inside]})
     lay = fem.Body("layer", m_layer, E, nu, rigid=("x", "y", "rz"), rigid_center=(0.0, a))
-    half = fem.Body("half-plane", m_half, E, nu, supports=[
+    half = fem.Body("half-plane", m_half, E_half, nu, supports=[
         fem.Support("bottom", "xy"), fem.Support("left", "x"), fem.Support("right", "x")])
     model = fem.ContactModel([lay, half], [
         fem.ContactPair("layer", "bottom", "half-plane", "contact", mu, name="interface")])
