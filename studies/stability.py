@@ -71,7 +71,8 @@ degenerate as well.
 
 Run: ``lcpfric study stability`` (980 cases with the ten backends installed here; 13 min
 56 s wall serially on a 2-core machine shared with other jobs, load 3 to 5, measured with
-``time``; 11 min 52 s in an earlier run of the same grid), or
+``time``; 11 min 52 s in an earlier run of the same grid; the direct rows, which the
+library now refuses at once as nonconvex, and the two kinds with r ≥ 0 run again in 9 s), or
 ``python studies/stability.py [--quick]`` (--quick: μ = 5, refine 1, E ratio 1e4,
 s ∈ {1e-8, 1e8}, the two spring kinds, no "direct": 171 of the same cases, journaled
 alike; 19 s). A solve that outlives its ``time_limit`` (``SOLVE_SECONDS``) or the alarm

@@ -347,9 +347,7 @@ def report(df: pd.DataFrame, png: str | None = PNG) -> str:
         md += headline(ok) + ["", "### Solved / cases, per axis", "",
                               "(μ = 0.05, which has no solution, is left out of the counts. "
                               "A solve that ends near its time or iteration limit can land "
-                              "either side of it from one run to the next: an earlier run of "
-                              "this grid solved 590 cases, two more than this one, both "
-                              "ProxQP's with the direct formulation.)",
+                              "either side of it from one run to the next.)",
                               "", solved_table(ok, rows), "", "### Notes", ""]
         md += notes(ok) + [""]
         if png:
