@@ -64,9 +64,10 @@ Engine (``engine="auto"``). The pivoting loop runs compiled by numba when it is 
 (``pip install 'lcpfric[fast]'``; :mod:`lcpfric.backends._kernel`), else in numpy
 (:mod:`lcpfric.backends._pivoting`); ``"numba"`` or ``"numpy"`` chooses. Both take the same
 pivots (``tests/test_kernel.py`` compares them with each other and with a textbook tableau).
-The compiled loop saves the interpreter's 50–90 µs per pivot (3–5 µs per pivot remain at
-n ≤ 150); at first use it costs a one-off compilation of about 6 s, cached on disk, and
-then about 1 s per process to import numba and load it (``studies/bench_lemke.py``).
+The compiled loop saves the interpreter's 50–90 µs per pivot (the loop itself then takes
+about 4 µs per pivot at n = 60 and 12 µs at n = 300); at first use it costs a one-off
+compilation of about 6 s, cached on disk, and then about 1 s per process to import numba
+and load it (``studies/bench_lemke.py``).
 
 Native options: ``covering`` (``d``, in the units of the LCP as given; default: ones in the
 scaled units; given, no restarts), ``ray_restarts`` (2), ``check_every`` (25), ``refactor_tol``
