@@ -408,11 +408,38 @@ def compiled():
         else:
             jit = numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
             g = globals()
-            for name in ("_row_times_inverse", "_lexmin", "_drop", "_residual", "drift",
-                         "values"):
-                g[name] = jit(g[name])
-            _COMPILED = jit(pivots)
+            plain = {name: g[name] for name in ("_row_times_inverse", "_lexmin", "_drop",
+                                                 "_residual", "drift", "values")}
+            for name, f in plain.items():
+                g[name] = jit(f)
+            kernel = jit(pivots)
+            try:
+                _warm(kernel)  # compiled (or loaded from the cache) here, once
+            except Exception as exc:  # a numba that cannot compile it: the numpy loop
+                import warnings
+
+                g.update(plain)
+                warnings.warn(f"numba could not compile Lemke's pivoting loop ({exc}); "
+                              "the numpy loop is used", RuntimeWarning, stacklevel=3)
+                kernel = False
+            _COMPILED = kernel
     return _COMPILED or None
+
+
+def _warm(kernel) -> None:
+    """One call on a 2 × 2 LCP with the argument types the backend passes (so that the
+    compilation happens here, and a failure of it is known before any solve)."""
+    n, cap = 2, 3
+    MF = np.asfortranarray([[2.0, 1.0], [1.0, 2.0]])
+    MF.setflags(write=False)  # as the LCP keeps its pivoting matrix
+    AX = np.zeros((n, cap), order="F")
+    G = np.zeros((cap, cap))
+    idx = [np.full(k, -1, dtype=np.int64) for k in (cap, cap, n, n)]
+    z = np.array([-1.0, -1.0])
+    drift(G, AX, idx[1], 0, np.zeros(0))
+    kernel(MF, AX, G, *idx, np.zeros(cap), z, np.zeros(n, dtype=np.bool_), -np.ones(n), 0,
+           ART, True, True, 25, 1e-9, True, 1e-12, 1e-14, 1e-3, np.zeros((0, 2), np.int64))
+    values(G, AX, idx[1], np.array([-1.0, -1.0]), 0, np.zeros(cap), z)
 
 
 def helpers():

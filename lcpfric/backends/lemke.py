@@ -66,8 +66,8 @@ Engine (``engine="auto"``). The pivoting loop runs compiled by numba when it is 
 pivots (``tests/test_kernel.py`` compares them with each other and with a textbook tableau).
 The compiled loop saves the interpreter's 50–90 µs per pivot (the loop itself then takes
 about 4 µs per pivot at n = 60 and 12 µs at n = 300); at first use it costs a one-off
-compilation of about 6 s, cached on disk, and then about 1 s per process to import numba
-and load it (``studies/bench_lemke.py``).
+compilation of about 6–8 s, cached on disk, and then 1–1.5 s per process to import numba
+and load it (a fresh interpreter that loads it, against one that imports lcpfric only).
 
 Native options: ``covering`` (``d``, in the units of the LCP as given; default: ones in the
 scaled units; given, no restarts), ``ray_restarts`` (2), ``check_every`` (25), ``refactor_tol``
