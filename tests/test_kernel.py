@@ -188,3 +188,27 @@ def test_compiled_loop_starts_cold_below_600_and_from_the_crash_above():
         assert np.max(np.minimum(w * Mn, np.abs(z))) <= tol
     s = solve(punch_problem(20).lcp(), engine="numpy")
     assert s.extras["attempts"][0]["start"] == "crash"
+
+
+@pytest.mark.skipif(compiled() is None, reason="numba is not installed (pip install .[fast])")
+def test_a_numba_that_cannot_compile_falls_back_to_numpy(monkeypatch):
+    """If compiling the loop fails, the backend warns once and pivots in numpy: the same
+    answer, no exception out of solve."""
+    import lcpfric.backends._kernel as K
+
+    def broken(kernel):
+        raise RuntimeError("no compiler for this")
+
+    lcp = LCP(np.array([[2.0, 1.0], [1.0, 2.0]]), np.array([-1.0, -1.0]))
+    monkeypatch.setattr(K, "_COMPILED", None)
+    monkeypatch.setattr(K, "_warm", broken)
+    try:
+        with pytest.warns(RuntimeWarning, match="numba could not compile"):
+            assert K.compiled() is None
+        s = solve(lcp, crash_start=False)
+        assert s.found and s.extras["attempts"][0]["start"] == "cold"
+        np.testing.assert_allclose(s.w, [1 / 3, 1 / 3], rtol=1e-12)
+    finally:
+        monkeypatch.undo()
+        K._COMPILED = None
+        assert K.compiled() is not None  # compiled again (from the disk cache)

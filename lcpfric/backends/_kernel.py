@@ -408,8 +408,9 @@ def compiled():
         else:
             jit = numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
             g = globals()
-            plain = {name: g[name] for name in ("_row_times_inverse", "_lexmin", "_drop",
-                                                 "_residual", "drift", "values")}
+            plain = {name: getattr(g[name], "py_func", g[name])  # (compiled before: its source)
+                     for name in ("_row_times_inverse", "_lexmin", "_drop", "_residual",
+                                  "drift", "values")}
             for name, f in plain.items():
                 g[name] = jit(f)
             kernel = jit(pivots)
