@@ -25,7 +25,7 @@ import time
 import numpy as np
 import scipy
 import scipy.linalg as sla
-from benchtools import out_option, report
+from benchtools import load_compiled_loop, out_option, report
 
 from lcpfric import ContactProblem, solve
 from lcpfric.threads import blas_limit
@@ -130,6 +130,7 @@ def main(argv=None):
     ap.add_argument("--no-siconos", action="store_true")
     out_option(ap)
     args = ap.parse_args(argv)
+    engine = load_compiled_loop()
     rows = []
     with blas_limit(1):  # the LU too (threadpoolctl): the goal's condition
         for k in args.sizes:
@@ -159,7 +160,7 @@ def main(argv=None):
     text = (
         "# Lemke against one dense LU of the same M (same run)\n\n"
         f"numpy {np.__version__}, scipy {scipy.__version__}, Python "
-        f"{platform.python_version()}, {platform.machine()}, {compiled_text()}, one BLAS "
+        f"{platform.python_version()}, {platform.machine()}, {engine}, one BLAS "
         f"thread, repeat {args.repeat} (medians)\n\n"
         "Ways: `numpy` is the pivoting loop in numpy (`engine=\"numpy\"`, the code before the "
         "compiled loop); `default` is `solve(lcp)` (the compiled loop when numba is "
@@ -169,16 +170,6 @@ def main(argv=None):
         "here).\n\n" + table + "\n\n" + "\n".join(goal_lines(rows)) + "\n")
     report(text, args.out, "bench_lemke.md")
     return rows
-
-
-def compiled_text() -> str:
-    from lcpfric.backends._kernel import compiled
-
-    if compiled() is None:
-        return "numba not installed (the default is the numpy loop)"
-    import numba
-
-    return f"numba {numba.__version__}"
 
 
 if __name__ == "__main__":

@@ -31,7 +31,7 @@ import sys
 import time
 
 import numpy as np
-from benchtools import out_option
+from benchtools import load_compiled_loop, out_option
 
 import lcpfric
 from lcpfric import springs
@@ -151,6 +151,7 @@ def main(argv=None):
                     help="also time the path with a trial solve at every step")
     out_option(ap)
     args = ap.parse_args(argv)
+    load_compiled_loop()  # as engine="auto" has it once a process has pivoted a second
     rows = []
     for k in args.sizes:
         rows.append(measure(k, args.repeat))

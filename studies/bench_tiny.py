@@ -31,7 +31,7 @@ import numpy as np
 import scipy
 import scipy.linalg as sla
 from bench_lemke import punch_problem
-from benchtools import out_option, report
+from benchtools import load_compiled_loop, out_option, report
 
 import lcpfric
 from lcpfric import LCP
@@ -143,6 +143,7 @@ def main(argv=None) -> int:
     ap.add_argument("--number", type=int, default=100)
     out_option(ap)
     args = ap.parse_args(argv)
+    load_compiled_loop()  # as engine="auto" has it once a process has pivoted a second
     with blas_limit(1):
         rows = [measure(name, lcp, args.number, args.repeat) for name, lcp in problems()]
     text = (

@@ -45,3 +45,17 @@ def report(text: str, out: Path | None, name: str) -> int:
         (out / name).write_text(text, encoding="utf-8")
     print(text)
     return 0
+
+
+def load_compiled_loop() -> str:
+    """Load Lemke's compiled pivoting loop now, when numba is installed (as a process that
+    has pivoted for a second has it loaded: ``engine="auto"`` then uses it), so that what is
+    timed is the loop, not when it happens to load. Returns what the timings ran with."""
+    from lcpfric.backends._kernel import compiled
+
+    if compiled() is None:
+        return "numba not installed (the numpy loop)"
+    import numba
+
+    return f"numba {numba.__version__}, the compiled loop loaded up front"
+

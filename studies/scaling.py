@@ -83,7 +83,11 @@ def _lu(n: int, repeat: int = 3) -> float:
 
 
 def run_case(case: dict) -> dict:
+    from benchtools import load_compiled_loop
+
     from lcpfric.threads import blas_limit
+
+    load_compiled_loop()  # what is timed is the loop, not when engine="auto" loads it
 
     with blas_limit(1):
         return {"cold": _cold, "history": _history, "fe": _fe}[case["part"]](case)

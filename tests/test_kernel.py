@@ -177,7 +177,7 @@ def test_compiled_loop_starts_cold_below_600_and_from_the_crash_above():
 
     for k, first in ((20, "cold"), (100, "cold"), (200, "crash")):
         lcp = punch_problem(k).lcp()
-        s = solve(lcp)
+        s = solve(lcp, engine="numba")
         assert s.extras["attempts"][0]["start"] == first
         assert ("crash" in s.extras) == (first == "crash")
         w = s.w
@@ -212,3 +212,21 @@ def test_a_numba_that_cannot_compile_falls_back_to_numpy(monkeypatch):
         monkeypatch.undo()
         K._COMPILED = None
         assert K.compiled() is not None  # compiled again (from the disk cache)
+
+
+@pytest.mark.skipif(compiled() is None, reason="numba is not installed (pip install .[fast])")
+def test_auto_loads_the_compiled_loop_after_a_second_of_numpy_pivoting(monkeypatch):
+    """engine="auto": the numpy loop while this process has pivoted less than LOAD_AFTER
+    seconds in it (and the time it spends is counted), the compiled loop from then on."""
+    import lcpfric.backends._kernel as K
+
+    monkeypatch.setattr(K, "_COMPILED", None)
+    monkeypatch.setattr(K, "_NUMPY_SECONDS", [0.0])
+    assert K.auto() is None
+    before = K._NUMPY_SECONDS[0]
+    s = solve(random_friction_problem(20, 0.3, seed=2).lcp(), crash_start=False)
+    assert s.found and K._NUMPY_SECONDS[0] > before  # pivoted in numpy, and counted
+    K.spent(K.LOAD_AFTER)
+    kernel = K.auto()
+    assert kernel is not None and kernel is K._COMPILED  # loaded now (from the cache)
+

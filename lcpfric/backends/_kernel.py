@@ -394,6 +394,30 @@ def _residual(AX, rs, rR, x, p):
 
 
 _COMPILED = None
+#: seconds of pivoting in the numpy loop, in this process, by solves with engine="auto"
+_NUMPY_SECONDS = [0.0]
+#: engine="auto" loads the compiled loop once the numpy loop has pivoted this long (loading
+#: numba costs 1–1.5 s a process: a process that pivots less, such as one Example 1
+#: history, would lose; one that pivots more gains several times over)
+LOAD_AFTER = 1.0
+
+
+def auto():
+    """The loop for engine="auto": the compiled one once it is loaded; before that, only
+    after the numpy loop has spent :data:`LOAD_AFTER` seconds pivoting in this process (and
+    only if numba is installed); else None (the numpy loop)."""
+    if _COMPILED:
+        return _COMPILED
+    if _COMPILED is False or _NUMPY_SECONDS[0] < LOAD_AFTER:
+        return None
+    import importlib.util
+
+    return compiled() if importlib.util.find_spec("numba") is not None else None
+
+
+def spent(seconds: float) -> None:
+    """Count ``seconds`` of pivoting in the numpy loop (engine="auto")."""
+    _NUMPY_SECONDS[0] += seconds
 
 
 def compiled():

@@ -16,7 +16,7 @@ import scipy.linalg as sla
 from scipy.linalg.blas import dger
 
 from ..solution import Status
-from ._kernel import NO_CANDIDATE, RAY, SOLVED, compiled, helpers, pivots
+from ._kernel import NO_CANDIDATE, RAY, SOLVED, auto, compiled, helpers, pivots, spent
 
 _TIE = 1e-12  # relative tolerance for ties in the ratio and lexicographic tests
 # absolute part of a tie in the ratio test, in the scaled units (every component's data have
@@ -350,12 +350,17 @@ def _run(lcp, *, cap_iter, d, check_every, refactor_tol, pivot_tol, basis, facto
         ones_Y = (B.rpos < 0).astype(float)
         B.art_col = -(ones_Y + B.AX[:, :p] @ np.ones(p))
     var, is_w, first = B.ART, True, True
-    if engine == "numpy" or (engine == "auto" and compiled() is None):
-        return _loop_numpy(B, var, is_w, first, cap_iter, check_every, refactor_tol, pivot_tol,
-                           rng, art_rule, deadline, trace)
+    kernel = auto() if engine == "auto" else None
+    if engine == "numpy" or (engine == "auto" and kernel is None):
+        t = time.perf_counter()
+        out = _loop_numpy(B, var, is_w, first, cap_iter, check_every, refactor_tol, pivot_tol,
+                          rng, art_rule, deadline, trace)
+        if engine == "auto":
+            spent(time.perf_counter() - t)
+        return out
     return _loop_kernel(B, var, is_w, first, cap_iter, check_every, refactor_tol, pivot_tol,
                         rng, art_rule, deadline, trace,
-                        pivots if engine == "plain" else compiled() or pivots)
+                        pivots if engine == "plain" else kernel or compiled() or pivots)
 
 
 def _checkpoint(B: _Basis, rng, refactor_tol):

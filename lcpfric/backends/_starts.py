@@ -8,7 +8,7 @@ import numpy as np
 
 from ..lcp import LCP
 from ._crash import crash
-from ._kernel import compiled
+from ._kernel import auto
 from ._scaling import _crash_basis, _Scaled, normalized, pivot_systems
 
 # With the compiled loop a cold start pays below this n: measured on friction LCPs of eq.
@@ -29,7 +29,7 @@ def cold_first(lcp: LCP, engine: str, crash_start: bool, basis, d) -> int | None
         return None
     if lcp.layout is not None and lcp.layout.m:
         return None
-    if engine == "numpy" or (engine == "auto" and compiled() is None):
+    if engine == "numpy" or (engine == "auto" and auto() is None):
         return None
     return lcp.n + 20
 
