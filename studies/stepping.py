@@ -42,7 +42,7 @@ from lcpfric.testing import time_limit
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from stepping_report import HISTORIES, NS, OUT_OF_PHASE, SPRINGS, report  # noqa: E402
+from stepping_report import HISTORIES, NS, OUT_OF_PHASE, PATH_DEPENDENT, SPRINGS, report  # noqa: E402
 
 OUT = os.path.join(HERE, "results")
 CASE_SECONDS = 300
@@ -57,6 +57,8 @@ def scene(history: str):
         return springs.chain(20, seed=1), SPRING_HISTORY, {}
     if history == OUT_OF_PHASE:
         return out_of_phase()
+    if history == PATH_DEPENDENT:
+        return path_dependent()
     if history == "Example 1":
         from lcpfric.scenes.layer import layer
         sc = layer()
@@ -78,6 +80,26 @@ def out_of_phase():
     hist = PatternHistory({
         "N": (N, [0, 1, 2, 3, 4], [0, 0.5, 0, -0.3, 0]),
         "Q": (Pattern.of(p), [0, 1.5, 3, 4], [0, 1, -1, 0]),
+    }, cycles=2)
+    return p.preload_only(), hist, {}
+
+
+def path_dependent():
+    """Two nodes coupled tangentially, normally (k_c = 1.75) and through an inclined spring at
+    node 0 (k_s = 1.2), μ = 0.7, under a normal pattern (0, 0.9, −0.9, 0.9, 0 at t = 0 … 4)
+    and a tangential one out of phase with it (0, 1, −1, 0 at t = 0, 1.5, 3, 4), two
+    periods: inside one increment a node's slip is not monotone, so the state a fixed path
+    ends in depends on its increments (found by a search over random two-node systems)."""
+    from lcpfric.stepping import Pattern, PatternHistory
+
+    push, pull = np.array([0.5, -0.15]), np.array([0.8, -0.9])
+    p = springs.two_nodes(mu=0.7, k_c=1.75, press=(0.5, 0.8), pull=tuple(pull),
+                          push=tuple(push), k_s=1.2)
+    N = Pattern(*np.split(p.B @ np.r_[-push, np.zeros(p.k)], 2))
+    T = Pattern(*np.split(p.B @ np.r_[np.zeros(p.k), pull], 2))
+    hist = PatternHistory({
+        "N": (N, [0, 1, 2, 3, 4], [0, 0.9, -0.9, 0.9, 0]),
+        "T": (T, [0, 1.5, 3, 4], [0, 1, -1, 0]),
     }, cycles=2)
     return p.preload_only(), hist, {}
 

@@ -16,7 +16,8 @@ import lcpfric
 from lcpfric.scenes.report import markdown_table
 
 OUT_OF_PHASE = "two nodes, out of phase"
-SPRINGS = ("two nodes", "chain of 20, seed 1", OUT_OF_PHASE)
+PATH_DEPENDENT = "two nodes, path-dependent"
+SPRINGS = ("two nodes", "chain of 20, seed 1", OUT_OF_PHASE, PATH_DEPENDENT)
 HISTORIES = (*SPRINGS, "Example 1", "Example 2")
 NS = (10, 30, 100, 300, 1000)
 AGREE = 1e-8
@@ -26,6 +27,13 @@ WHAT = {"two nodes": "`springs.two_nodes()`, λ 0 → 1 → −1 → 1",
                       "N (amplitude 0, 0.5, 0, −0.3, 0 at t = 0 … 4) and the tangential one Q "
                       "(0, 1, −1, 0 at t = 0, 1.5, 3, 4) out of phase, two periods; loads "
                       "and event errors in pseudo-time t (A = 8, the end of the history)",
+        PATH_DEPENDENT: "`springs.two_nodes(mu=0.7, k_c=1.75, k_s=1.2, …)` (an inclined "
+                        "spring couples node 0's normal and tangential motion) under a normal "
+                        "pattern (0, 0.9, −0.9, 0.9, 0 at t = 0 … 4) and a tangential one "
+                        "(0, 1, −1, 0 at t = 0, 1.5, 3, 4) out of phase, two periods: a slip "
+                        "that is not monotone inside an increment, so the fixed path's end "
+                        "state depends on its increments (`studies/stepping.py`, "
+                        "`path_dependent`)",
         "Example 1": "the layer on a half-plane, paper mesh, λ 0 → λ₁ → −λ₁ → λ₁",
         "Example 2": "the valve, cotter and retainer, default mesh, one lift cycle (μ 0.3)"}
 PNG = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", "stepping.png")
@@ -142,7 +150,7 @@ def figure(df: pd.DataFrame, hist: list[str], png: str) -> None:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(10, 4.2))
+    fig = Figure(figsize=(12.5, 4.2))
     FigureCanvasAgg(fig)
     a1, a2 = fig.subplots(1, 2)
     marks = "osD^v<>"
@@ -165,8 +173,10 @@ def figure(df: pd.DataFrame, hist: list[str], png: str) -> None:
            title="State error at the end and at the load peaks")
     for a in (a1, a2):
         a.grid(True, which="both", alpha=0.3)
-        a.legend(fontsize=8)
-    fig.tight_layout()
+    # one legend for both panels (the same histories), beside them: inside it hid curves
+    handles, labels = a1.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="center right", fontsize=8)
+    fig.tight_layout(rect=(0, 0, 0.78, 1))
     fig.savefig(png, dpi=120)
 
 

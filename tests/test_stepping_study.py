@@ -55,3 +55,18 @@ def test_out_of_phase_fixed_increments_find_every_event_once_fine_enough(study):
     coarse = study.run(dict(history="two nodes, out of phase", strategy="fixed",
                             increments=10))
     assert coarse["missed"] > 0
+
+
+def test_two_nodes_whose_end_state_depends_on_the_increments(study):
+    """The path-dependent two-node history: fixed increments end in another state than the
+    sensitivity path, far above round-off (1e-3 of the largest normal force at N = 10), and
+    come closer as N grows (N = 100 at least five times closer): the gap is the path, not
+    noise. The sensitivity path against itself: 0."""
+    rows = {n: study.run(dict(history="two nodes, path-dependent", strategy="fixed",
+                              increments=n)) for n in (10, 100)}
+    assert all(r["error_text"] == "" for r in rows.values())
+    assert rows[10]["final_err"] > 1e-3
+    assert rows[100]["final_err"] < 0.2 * rows[10]["final_err"]
+    same = study.run(dict(history="two nodes, path-dependent", strategy="sensitivity",
+                          increments=0))
+    assert same["final_err"] == 0.0 and same["missed"] == 0
