@@ -3,7 +3,9 @@
 ``lcpfric.follow(..., "lemke", strategy="fixed", increments=N)`` takes N equal increments per
 segment, one exact LCP solve each; the default ``strategy="sensitivity"`` steps from one
 status change to the next, at the exact event loads. Histories: ``springs.two_nodes()`` and
-``springs.chain(20, seed=1)`` over ``0 → 1 → −1 → 1``; Example 1 (the layer, paper mesh,
+``springs.chain(20, seed=1)`` over ``0 → 1 → −1 → 1``; two nodes under non-proportional
+loading (:func:`out_of_phase`), and a two-node system whose end state depends on the path
+(:func:`path_dependent`), both in pseudo-time; Example 1 (the layer, paper mesh,
 ``0 → λ₁ → −λ₁ → λ₁``, the sensitivity path with the scene's first increment 0.01 λ₁);
 Example 2 (the valve, default mesh, one lift cycle). N in ``NS``; the sensitivity path is
 the reference, run first in the same process of every case (its own case runs it twice, so
@@ -19,7 +21,8 @@ final-state error (max |P − P_ref| and |S_T − S_T_ref| at the last step, ove
 reference force max |P_ref|), the same at the load peaks (each segment's last step), wall
 time (``time.perf_counter``) and steps.
 
-Run: ``lcpfric study stepping`` (24 cases, 32 s wall on a 2-core machine), or
+Run: ``lcpfric study stepping`` (36 cases; the first 24 took 32 s wall on a 2-core machine,
+the two-node non-proportional histories' 12 about 20 s), or
 ``python studies/stepping.py [--quick]`` (the spring scenes, N ≤ 100).
 Results: ``studies/results/stepping.{jsonl,csv,md,png}``.
 Each path runs under ``time_limit(CASE_SECONDS)``; a failure is the row's ``error_text``.
