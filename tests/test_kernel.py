@@ -125,6 +125,17 @@ def test_pivots_are_the_textbook_ones(case, engine):
         np.testing.assert_allclose(B.w(), w, rtol=1e-8, atol=1e-10 * np.abs(r).max())
 
 
+def _assert_solves(lcp, w):
+    """w ≥ 0, z = M w + r ≥ 0 and min(w, z) = 0, computed here, to 1e-9 of the LCP's own
+    scale ‖M‖∞‖w‖∞ + ‖r‖∞: rounding in z = M w + r is a few ulps of it times cond(basis)
+    (≤ 1e6 on these problems), hence 1e-9."""
+    z = lcp.M @ w + lcp.r
+    Mn = np.abs(lcp.M).sum(axis=1).max()
+    tol = 1e-9 * (Mn * np.abs(w).max() + np.abs(lcp.r).max())
+    assert w.min() >= 0 and z.min() >= -tol
+    assert np.max(np.minimum(w * Mn, np.abs(z))) <= tol
+
+
 SICONOS = sorted((DATA / "fc2d").glob("*.dat")) if DATA.is_dir() else []
 
 
@@ -140,15 +151,8 @@ def test_engines_agree_on_the_siconos_problems(path):
     assert [a["pivots"] for a in runs["numba"].extras.get("attempts", [])] == \
         [a["pivots"] for a in runs["numpy"].extras.get("attempts", [])]
     for s in runs.values():
-        w = s.w
-        z = lcp.M @ w + lcp.r
-        # the LCP's own scale, ‖M‖∞‖w‖∞ + ‖r‖∞: rounding in z = M w + r is a few ulps of it
-        # times cond(basis) (≤ 1e6 here), hence 1e-9
-        Mn = np.abs(lcp.M).sum(axis=1).max()
-        tol = 1e-9 * (Mn * np.abs(w).max() + np.abs(lcp.r).max())
         assert s.found
-        assert w.min() >= 0 and z.min() >= -tol
-        assert np.max(np.minimum(w * Mn, np.abs(z))) <= tol
+        _assert_solves(lcp, s.w)
 
 @pytest.mark.skipif(compiled() is None, reason="numba is not installed (pip install .[fast])")
 @pytest.mark.parametrize("scale", [1e-8, 1.0, 1e8])
@@ -180,12 +184,8 @@ def test_compiled_loop_starts_cold_below_600_and_from_the_crash_above():
         s = solve(lcp, engine="numba")
         assert s.extras["attempts"][0]["start"] == first
         assert ("crash" in s.extras) == (first == "crash")
-        w = s.w
-        z = lcp.M @ w + lcp.r
-        Mn = np.abs(lcp.M).sum(axis=1).max()  # as in the test above: 1e-9 of the data's scale
-        tol = 1e-9 * (Mn * np.abs(w).max() + np.abs(lcp.r).max())
-        assert s.found and w.min() >= 0 and z.min() >= -tol
-        assert np.max(np.minimum(w * Mn, np.abs(z))) <= tol
+        assert s.found
+        _assert_solves(lcp, s.w)
     s = solve(punch_problem(20).lcp(), engine="numpy")
     assert s.extras["attempts"][0]["start"] == "crash"
 

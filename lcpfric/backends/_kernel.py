@@ -410,9 +410,7 @@ def auto():
         return _COMPILED
     if _COMPILED is False or _NUMPY_SECONDS[0] < LOAD_AFTER:
         return None
-    import importlib.util
-
-    return compiled() if importlib.util.find_spec("numba") is not None else None
+    return compiled()  # None, and remembered as such, when numba is not installed
 
 
 def spent(seconds: float) -> None:
