@@ -232,8 +232,11 @@ CASES = [(4, 0.3, 0, 1), (5, 0.5, 1, 2), (6, 0.4, 2, 3), (5, 0.0, 1, 4)]
 
 @pytest.mark.parametrize("polish", [False, True], ids=["iterates", "polished"])
 @pytest.mark.parametrize("case", CASES, ids=[f"k{c[0]}-mu{c[1]}-m{c[2]}" for c in CASES])
-def test_answers_do_not_depend_on_units(qp_backend, case, polish, tolerance):
+def test_answers_do_not_depend_on_units(qp_backend, case, polish, tolerance, request):
     k, mu, m, seed = case
+    known = tolerance.known_failures.get(f"units k{k}-mu{mu}-m{m}")
+    if known:
+        request.applymarker(pytest.mark.xfail(strict=True, raises=AssertionError, reason=known))
     prob = random_friction_problem(k, mu, m=m, seed=seed)
     ref = lcpfric.solve(prob, "lemke")
     assert ref.found
@@ -366,3 +369,20 @@ def test_scs_settings_list_matches_the_installed_scs():
         scs.SCS(dict(data), dict(l=1), **{"verbose": False, name: value})  # accepted
     with pytest.raises(TypeError):
         scs.SCS(dict(data), dict(l=1), verbose=False, foo_bar=1)  # what an unknown does
+
+
+def test_cvxopt_settings_list_matches_the_installed_cvxopt():
+    """CVXOPT reads its options from a dict and ignores unknown keys: the list the backend
+    checks against must be the keys its QP solver (``coneqp``) reads."""
+    pytest.importorskip("cvxopt")
+    import inspect
+    import re
+
+    import cvxopt.coneprog
+
+    from lcpfric.backends.native import CVXOPT_SETTINGS
+
+    src = inspect.getsource(cvxopt.coneprog.coneqp)
+    read = set(re.findall(r"options\[['\"](\w+)['\"]\]", src)) | set(
+        re.findall(r"options\.get\(\s*['\"](\w+)['\"]", src))
+    assert read - {"show_progress"} == CVXOPT_SETTINGS  # show_progress: qpsolvers' verbose

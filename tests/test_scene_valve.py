@@ -305,8 +305,9 @@ def test_qp_backends_never_return_a_wrong_path_on_the_self_locking_wedge(
 @pytest.mark.slow
 def test_qp_backends_reproduce_lemkes_events_below_self_locking(
         qp_backend, lemke_one_cycle, tolerance, request):
-    if "valve" in tolerance.known_failures:  # measured: a wrong event order (tolerances.py)
-        request.applymarker(pytest.mark.xfail(strict=True, raises=AssertionError,
+    if "valve" in tolerance.known_failures:  # measured: a wrong event order or a stall
+        request.applymarker(pytest.mark.xfail(strict=True,  # (tolerances.py)
+                                              raises=(AssertionError, lcpfric.SolveFailed),
                                               reason=tolerance.known_failures["valve"]))
     if "valve" in tolerance.fragile:  # gives up (SolveFailed) or finishes, run to run
         request.applymarker(pytest.mark.xfail(strict=False, raises=lcpfric.SolveFailed,

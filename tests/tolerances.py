@@ -135,6 +135,17 @@ TOLERANCES: dict[tuple[str, str | None], Tol] = {
                                      fragile={"layer": _ROUNDOFF_GIVES_UP},
                                      known_failures={"valve": "at its tolerance 1e-7 two "
                                                      "grazing status changes come early"}),
+    # CVXOPT's interior point at eps 1e-10 (floored there, as Clarabel). Measured: on Example
+    # 1 it stalls where Clarabel does, at A (λ = 2.353), measure 6.3e-7 after 12 QPs; on
+    # Example 2 at λ = 7.425, measure 7.6e-7 after 14 QPs. On the direct QP of a problem with
+    # a rigid-body unknown (μ = 0) the optimal objective is 0, so its relative gap is
+    # undefined: it stops with status "unknown" at iteration 7 (gap 7.3e-9, residual 6.3e-9
+    # against tol 1e-9) at unit scale but not with forces 1e8 times smaller
+    ("qpsolvers:cvxopt", "high"): Tol(1e-9, 1e-6, units=1e-9, known_failures={
+        "layer": "an interior point like Clarabel: stalls at A (measure 6.3e-7)",
+        "valve": "stalls at λ = 7.425 (measure 7.6e-7 after 14 QPs)",
+        "units k5-mu0.0-m1": "direct QP, objective 0 at the optimum: CVXOPT stops "
+                             "(status unknown) at a residual 6.3e-9 in one unit, not another"}),
     # SCS (conic ADMM, eps floored at 1e-9): measured residuals 1e-9 … 1e-16. It stops at a
     # coarser residual on Example 1; dlambda 1e-2 still keeps the order of the closest
     # events (0.03 apart there)

@@ -21,6 +21,7 @@ scs        ``eps_abs``, ``eps_rel``                     1e-9        ``max_iters`
 highs      ``primal_feasibility_tolerance``,            1e-10       ``qp_iteration_limit``
            ``dual_feasibility_tolerance``,                          (its own)
            ``qp_regularization_value``
+cvxopt     ``abstol``, ``reltol``, ``feastol``          1e-10       ``maxiters`` (100)
 =========  ==========================================  ==========  ==================
 """
 
@@ -31,7 +32,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 __all__ = ["NativeSettings", "SOLVERS", "tolerances", "tol_floor", "SCS_SETTINGS",
-           "highs_knows"]
+           "CVXOPT_SETTINGS", "highs_knows"]
 
 
 @dataclass(frozen=True)
@@ -69,6 +70,13 @@ SOLVERS: dict[str, NativeSettings] = {
     # HiGHS regularizes the Hessian by 1e-7 by default: in the scaled QPs, whose Hessian
     # diagonal can be 4e-5 (the layer scene: diag(B) / ‖B‖∞), that moved the answer by 1e-7
     # and the fixed point stalled at 1.8e-7; at the feasibility tolerance it converges
+    # CVXOPT's interior point (coneqp): its duality-gap and feasibility tolerances; no time
+    # limit (the deadline is checked between QPs)
+    "cvxopt": NativeSettings(
+        1e-10, ("abstol", "reltol", "feastol"),
+        "an interior point, given Clarabel's floor (random friction LCPs with k = 20 were "
+        "measured to converge at every eps from 1e-7 to 1e-12)",
+        max_iter="maxiters", max_iter_default=100),
     "highs": NativeSettings(
         1e-10, ("primal_feasibility_tolerance", "dual_feasibility_tolerance",
                 "qp_regularization_value"), "as Clarabel's",
@@ -98,6 +106,11 @@ def tol_floor(solver: str) -> float | None:
     entry = SOLVERS.get(solver.lower())
     return None if entry is None else entry.floor
 
+
+#: CVXOPT's ``coneqp`` options (``cvxopt.solvers.options``; the tests check every name
+#: against the installed CVXOPT's source). ``show_progress`` is qpsolvers' ``verbose``.
+CVXOPT_SETTINGS = frozenset({"abstol", "reltol", "feastol", "maxiters", "refinement",
+                             "kktreg", "use_correction", "debug"})
 
 #: SCS 3.x's keyword settings (its C extension has no settings object to read; every name
 #: is checked against the installed SCS by the tests).

@@ -9,7 +9,7 @@ native objects and are the ones to time.
 
 Tolerances and limits: :data:`lcpfric.backends.native.SOLVERS` says which native options
 carry ``eps``, ``max_iter`` and the time left before the driver's deadline for the solvers it
-knows (OSQP, Clarabel, ProxQP, SCS, HiGHS); any other solver runs with its own defaults
+knows (OSQP, Clarabel, ProxQP, SCS, HiGHS, CVXOPT); any other solver runs with its own defaults
 (``extras["tolerances"]`` says so). ProxQP has no time limit, and through qpsolvers not even
 its inner iteration limit can be set, so its outer one is the table's (100) and the deadline
 is checked between QPs only: use the dedicated ``proxqp`` backend, which bounds both and
@@ -18,7 +18,7 @@ splits a QP to fit the time left; a solve that fails once the time is used up is
 
 Native options: for the solvers named in :func:`settings_names` each is checked against
 the solver's own settings (OSQP's and Clarabel's settings objects, ProxQP's ``dense.solve``
-signature, HiGHS' option table, SCS' documented keywords) before anything is called; an
+signature, HiGHS' option table, SCS' and CVXOPT's documented keywords) before anything is called; an
 unknown one is an ``InputError``. Options of other solvers pass through unchecked.
 Exceptions that a solver raises through qpsolvers for a problem it rejects are reported as
 a status, not raised: OSQP's ``OSQPException`` (its nonconvexity error escapes qpsolvers:
@@ -50,7 +50,7 @@ from ..solution import BackendResult, Status
 from ._inner import QP, InnerResult, check_native
 from ._qp_driver import qp_backend
 from ._quiet import noted, quiet
-from .native import SCS_SETTINGS, SOLVERS, highs_knows, tolerances
+from .native import CVXOPT_SETTINGS, SCS_SETTINGS, SOLVERS, highs_knows, tolerances
 
 __all__ = ["solve", "settings_names", "check", "Inner"]
 
@@ -67,6 +67,7 @@ _SPARSE = {"osqp", "clarabel", "scs", "highs"}  # solvers that want sparse matri
 # Solvers that ignore qpsolvers' ``initvals`` (HiGHS warns that it does; Clarabel does when
 # verbose): they are not given a warm start they would not use.
 _COLD = {"highs", "clarabel"}
+_FINITE_ROWS = {"cvxopt"}  # solvers given their finite bounds as rows of G (see _problem)
 _PROXQP_DATA = {"H", "g", "A", "b", "C", "l", "u", "l_box", "u_box", "x"}  # passed by qpsolvers
 
 
@@ -95,6 +96,8 @@ def settings_names(solver: str) -> frozenset[str] | None:
         return frozenset(names - _PROXQP_DATA | {"verbose", "backend"}) if names else None
     if solver == "scs":
         return SCS_SETTINGS
+    if solver == "cvxopt":
+        return CVXOPT_SETTINGS | {"verbose"}
     return None
 
 
@@ -167,6 +170,14 @@ class Inner:
         h = np.concatenate([-q.l[ml], q.u[mu_]])
         lb = q.lb if np.isfinite(q.lb).any() else None
         ub = q.ub if np.isfinite(q.ub).any() else None
+        if self.solver in _FINITE_ROWS and (lb is not None or ub is not None):
+            # qpsolvers turns the bounds into rows of G for CVXOPT, infinite ones included,
+            # and CVXOPT stops with status "unknown" on an infinite h: the finite ones only
+            eye = np.eye(q.lb.size)
+            lo, hi = np.isfinite(q.lb), np.isfinite(q.ub)
+            G = np.vstack([G, -eye[lo], eye[hi]])
+            h = np.concatenate([h, -q.lb[lo], q.ub[hi]])
+            lb = ub = None
         eq = (mat(q.A), q.b) if self.n_eq else (None, None)
         ineq = (mat(G), h) if G.shape[0] else (None, None)
         return qpsolvers.Problem(self.H, q.g, *ineq, *eq, lb, ub)
