@@ -5,12 +5,14 @@ Bonding makes every pair's relative displacement zero, ``B Λ + F − A q = 0`` 
 solved whole with scipy is the independent reference.
 """
 
+import sys
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from lcpfric.errors import ModelError
+from lcpfric.errors import InputError, MissingDependency, ModelError
 from lcpfric.fem import (
     Body,
     ContactModel,
@@ -74,17 +76,33 @@ def _bonded(prob):
     return x[:k2], x[k2:]
 
 
+def _factorizations():
+    out = ["superlu"]
+    try:
+        import cvxopt.cholmod  # noqa: F401
+        out.append("cholmod")
+    except ImportError:
+        out.append(pytest.param("cholmod", marks=pytest.mark.skip(
+            reason="cvxopt (the fast extra) is not installed")))
+    return out
+
+
+FACTORIZATIONS = _factorizations()
+
+
+@pytest.mark.parametrize("factorization", FACTORIZATIONS)
 @pytest.mark.parametrize("kind", ["plane_strain", "axisymmetric"])
 @pytest.mark.parametrize("upper_free", [False, True], ids=["supported", "rigid-unknowns"])
-def test_bonded_matches_full_solve(upper_free, kind):
+def test_bonded_matches_full_solve(upper_free, kind, factorization):
     upper, lower = _bodies(upper_free, kind)
     if kind == "axisymmetric":  # move the meshes off the axis: r ∈ [1, 5]
         upper = Body(upper.name, _shift(upper.mesh), upper.E, upper.nu, kind=kind,
                      supports=upper.supports, rigid=upper.rigid)
         lower = Body(lower.name, _shift(lower.mesh), lower.E, lower.nu, kind=kind,
                      supports=lower.supports)
-    model = ContactModel([upper, lower], [ContactPair("upper", "bottom", "lower", "top")])
-    prob = model.problem(preload=LOADS)
+    model = ContactModel([upper, lower], [ContactPair("upper", "bottom", "lower", "top")],
+                         factorization=factorization)
+    prob = model.problem(preload=LOADS)  # forms B: CHOLMOD's solves below factor afresh
     assert np.allclose(prob.beta, 0.0, atol=1e-15)
     Lam, q = _bonded(prob)
     u_up, u_lo = _full_solve(model, LOADS)
@@ -103,6 +121,50 @@ def test_bonded_matches_full_solve(upper_free, kind):
     f = lower.load_vector(LOADS)[0]
     u_c = c.B @ (model.J["lower"] @ Lam) + c.response(f)
     assert np.abs(u_c - u_lo[lower.node_dofs(c.nodes).ravel()]).max() < 1e-10 * np.abs(u_lo).max()
+
+
+@pytest.mark.parametrize("upper_free", [False, True], ids=["supported", "rigid-unknowns"])
+def test_the_two_factorizations_agree(upper_free):
+    if "cholmod" not in FACTORIZATIONS:
+        pytest.skip("cvxopt (the fast extra) is not installed")
+    upper, lower = _bodies(upper_free)
+    pair = [ContactPair("upper", "bottom", "lower", "top")]
+    a, b = (ContactModel([upper, lower], pair, factorization=f) for f in ("superlu", "cholmod"))
+    for nm in ("upper", "lower"):
+        ca, cb = a.condensed[nm], b.condensed[nm]
+        f = a.bodies[nm].load_vector(LOADS)[0]
+        ra, rb = ca.response(f), cb.response(f)  # CHOLMOD: from the factorization B reads
+        # both factor the same SPD matrix in the same order; measured 2e-15 relative, and
+        # the matrix's condition (≈ 1e4) bounds what round-off can do at 1e-12
+        assert np.abs(ra - rb).max() <= 1e-12 * np.abs(ra).max(), nm
+        assert np.abs(ca.B - cb.B).max() <= 1e-12 * np.abs(ca.B).max(), nm
+        assert np.abs(ca.K_hat - cb.K_hat).max() <= 1e-12 * np.abs(ca.K_hat).max(), nm
+        # K̂ B = I on the free components (an identity of the factor, not of the data)
+        free = ca._cmask
+        eye = cb.K_hat @ cb.B[np.ix_(free, free)]
+        assert np.abs(eye - np.eye(free.sum())).max() < 1e-10, nm
+
+
+def test_factorization_choice_errors(monkeypatch):
+    upper, lower = _bodies(False)
+    pair = [ContactPair("upper", "bottom", "lower", "top")]
+    with pytest.raises(InputError, match="factorization: 'lu'"):
+        ContactModel([upper, lower], pair, factorization="lu")
+    monkeypatch.setitem(sys.modules, "cvxopt", None)  # as if it were not installed
+    monkeypatch.setitem(sys.modules, "cvxopt.cholmod", None)
+    with pytest.raises(MissingDependency, match=r"lcpfric\[fast\]"):
+        ContactModel([upper, lower], pair, factorization="cholmod")
+    auto = ContactModel([upper, lower], pair)  # falls back to SuperLU
+    ref = ContactModel([upper, lower], pair, factorization="superlu")
+    assert np.array_equal(auto.condensed["lower"].B, ref.condensed["lower"].B)
+
+
+@pytest.mark.parametrize("factorization", FACTORIZATIONS)
+def test_an_indefinite_stiffness_is_refused(factorization):
+    from lcpfric.fem.condense import _factor
+    K = sp.csc_matrix(np.array([[2.0, 1.0, 0.0], [1.0, -1.0, 0.0], [0.0, 0.0, 1.0]]))
+    with pytest.raises(ModelError, match="not positive definite|singular"):
+        _factor(K, "bad", factorization)
 
 
 def _shift(m):

@@ -274,14 +274,17 @@ def test_committed_converged_tractions_are_reproduced_and_of_the_right_scene(tmp
 
 @pytest.mark.slow
 def test_committed_converged_tractions_match_a_fresh_run(tmp_path):
-    """The committed file is what :func:`write_converged` writes now (10 digits written;
-    Lemke's answers are exact to round-off, so 1e-8 relative leaves the last digits)."""
+    """The committed file is what :func:`write_converged` writes now (10 digits written).
+    Lemke's answers are exact to round-off, but the round-off of the condensation reaches
+    the tractions: CHOLMOD's factorization (which wrote the file) and SuperLU's (used when
+    cvxopt is not installed) were measured 9.2e-8 P₀ apart at most; 3e-7 P₀ covers both, far
+    below anything the report draws."""
     fn = write_converged(str(tmp_path / "c.csv"))
     sc = layer()
     for how in ("lumped", "consistent"):
         a, b = converged(sc.params, how), converged(sc.params, how, path=fn)
         for f in ("x", "p", "q"):
-            assert np.allclose(getattr(a, f), getattr(b, f), rtol=1e-8, atol=1e-10), (how, f)
+            assert np.abs(getattr(a, f) - getattr(b, f)).max() < 3e-7, (how, f)
 
 
 # ------------------------------------------------------------------------------ backends

@@ -12,14 +12,16 @@ constrained) and the internal dofs ``i``. Then (eq. (16)–(18))
 (22)). Loads on constrained components go to the carrier; they enter only through the
 generalized forces ``αᵀ F_ext`` (eq. (19)).
 
-How ``K̂`` is computed: one sparse LU factorization (SuperLU, ``scipy.sparse.linalg.splu``)
-of the free stiffness ordered with the internal dofs first (in a minimum-degree order of the
-internal nodes' graph) and the contact dofs last, with diagonal pivoting (the matrix is
-symmetric positive definite). Gaussian elimination of the internal dofs then leaves
-exactly the Schur complement in the trailing block, ``K̂ = L_cc U_cc``. This avoids the
-``2 n_c`` triangular solves of ``K_ii⁻¹ K_ic`` (slow in SuperLU's unblocked solve). ``B``
-comes from the trailing block by a triangular inverse and a triangular product
-(:func:`_flexibility`). The same factor gives ``T F_ext`` and the whole displacement field
+How ``K̂`` is computed: one sparse factorization of the free stiffness ordered with the
+internal dofs first (in a minimum-degree order of the internal nodes' graph) and the contact
+dofs last. Eliminating the internal dofs leaves exactly the Schur complement in the trailing
+block, ``K̂ = L_cc L_ccᵀ``, which avoids the ``2 n_c`` triangular solves of ``K_ii⁻¹ K_ic``.
+The factorization is CHOLMOD's supernodal Cholesky (through cvxopt, installed with the
+``fast`` extra) when it can be imported: it factors the dense trailing block with BLAS-3, 4–5×
+faster than SuperLU on Example 1's refined meshes. Otherwise it is SuperLU
+(``scipy.sparse.linalg.splu``) with diagonal pivoting, ``K = L D Lᵀ``. Either way ``B`` comes
+from the trailing block by a triangular inverse and a triangular product
+(:func:`_flexibility`), and the same factor gives ``T F_ext`` and the whole displacement field
 by one solve each.
 A constrained contact component has zero flexibility: its rows and columns of ``B`` are 0.
 """
@@ -34,7 +36,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.linalg import lapack
 
-from ..errors import ModelError
+from ..errors import InputError, ModelError
+from ..optional import require
 from .body import Body
 
 __all__ = ["Condensed", "condense"]
@@ -57,7 +60,6 @@ class Condensed:
 
     body: Body
     nodes: np.ndarray
-    B: np.ndarray
     alpha: np.ndarray
     alpha_c: np.ndarray
     constrained: np.ndarray
@@ -66,21 +68,34 @@ class Condensed:
     _lu: object
 
     @cached_property
+    def B(self) -> np.ndarray:
+        """The flexibility ``K̂⁻¹`` on the contact dofs (rows :attr:`local`; zero rows and
+        columns for the constrained components). Formed when first asked for, after the
+        load responses of a build (which the factorization serves first)."""
+        m, nc = self._cmask.size, int(np.count_nonzero(self._cmask))
+        if nc == m:
+            return _flexibility(self._lu.trailing(nc), self.body.name) if m else np.zeros((0, 0))
+        B = np.zeros((m, m))
+        if nc:
+            B[np.ix_(self._cmask, self._cmask)] = _flexibility(self._lu.trailing(nc),
+                                                                self.body.name)
+        return B
+
+    @cached_property
     def K_hat(self) -> np.ndarray:
         """The condensed stiffness on the free contact dofs (the trailing block of the
-        factorization, ``L_cc U_cc``)."""
-        n, nc = self._order.size, int(np.count_nonzero(self._cmask))
+        factorization, ``L_cc L_ccᵀ``)."""
+        nc = int(np.count_nonzero(self._cmask))
         if not nc:
             return np.zeros((0, 0))
-        L, U = self._lu.L[n - nc:, n - nc:], self._lu.U[n - nc:, n - nc:]
-        K = (L @ U).toarray()
-        return 0.5 * (K + K.T)
+        L = self._lu.trailing(nc)
+        return L @ L.T
 
     @cached_property
     def local(self) -> np.ndarray:
         """``(nc, 2)``: the rows of ``B`` (and of ``alpha_c``) of each contact node's
         components."""
-        return np.arange(self.B.shape[0]).reshape(self.nodes.size, -1)
+        return np.arange(self._cmask.size).reshape(self.nodes.size, -1)
 
     def rows(self, nodes) -> np.ndarray:
         """``(len(nodes), 2)``: :attr:`local` of the contact nodes ``nodes``."""
@@ -135,28 +150,141 @@ def _node_order(body: Body, dofs: np.ndarray) -> np.ndarray:
     return dofs[np.lexsort((comp_of[dofs], rank[node_of[dofs]]))]
 
 
-def _flexibility(lu, n: int, nc: int, name: str) -> np.ndarray:
-    """``K̂⁻¹`` from the trailing block of the factorization ``K = L U`` (internal dofs
-    first, no pivoting): ``K̂ = L_cc U_cc = L_cc D L_ccᵀ`` (the matrix is symmetric, so
-    ``U = D Lᵀ``), hence ``K̂⁻¹ = Yᵀ Y`` with ``Y = D^(−1/2) L_cc⁻¹``: one triangular inverse
-    (LAPACK ``dtrtri``) and one triangular product (``dlauum``), a third of the flops of
-    forming ``K̂`` and inverting it by Cholesky."""
-    L = lu.L[n - nc:, n - nc:].toarray()
-    d = lu.U.diagonal()[n - nc:]
-    if not np.all(d > 1e-12 * np.abs(d).max()):  # a zero pivot: K̂ is singular
+class _SuperLU:
+    """``K = L D Lᵀ`` by SuperLU in the given order (diagonal pivots: ``K`` is SPD)."""
+
+    def __init__(self, K: sp.csc_matrix, name: str):
+        try:
+            self._lu = spla.splu(K, permc_spec="NATURAL", diag_pivot_thresh=0.0,
+                                 options=dict(SymmetricMode=True))
+        except RuntimeError as exc:
+            raise ModelError(f"body {name!r}: singular stiffness ({exc}); a mechanism or a "
+                             "body free to move?") from None
+        if (not np.array_equal(self._lu.perm_r, np.arange(K.shape[0]))
+                or not np.all(self._lu.U.diagonal() > 0)):
+            raise ModelError(f"body {name!r}: stiffness not positive definite (a mechanism "
+                             "or a body free to move?)")
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        return self._lu.solve(b)
+
+    def pivots(self, nc: int) -> np.ndarray:
+        """The diagonal of :meth:`trailing`."""
+        return np.sqrt(np.maximum(self._lu.U.diagonal()[self._lu.shape[0] - nc:], 0.0))
+
+    def trailing(self, nc: int) -> np.ndarray:
+        """The Cholesky factor of the trailing ``nc × nc`` Schur complement (dense, lower):
+        ``L_cc D_c^(1/2)``."""
+        n = self._lu.shape[0]
+        d = self._lu.U.diagonal()[n - nc:]
+        L = self._lu.L[n - nc:, n - nc:].toarray()
+        return L * np.sqrt(np.maximum(d, 0.0))
+
+
+class _Cholmod:
+    """``K = L Lᵀ`` by CHOLMOD's supernodal Cholesky (cvxopt), in the given order: one
+    ordering method (the given one) and no postordering, so the last ``nc`` columns of ``L``
+    are the Schur complement's factor. Reading ``L`` out (``getfactor``) consumes the
+    factorization, so a solve asked for after that factors once more."""
+
+    def __init__(self, K: sp.csc_matrix, name: str, cvxopt, cholmod):
+        n = K.shape[0]
+        lower = sp.tril(K, format="csc")
+        self._A = cvxopt.spmatrix(lower.data, lower.indices,
+                                  np.repeat(np.arange(n), np.diff(lower.indptr)), (n, n))
+        self._n, self._name, self._cvxopt, self._cholmod = n, name, cvxopt, cholmod
+        self._F = self._factorize()  # solves, until trailing() reads it out
+        self._G = None  # solves after that
+
+    def _factorize(self):
+        cholmod = self._cholmod
+        saved = dict(cholmod.options)
+        cholmod.options.clear()
+        cholmod.options.update(supernodal=2, postorder=False, nmethods=1)
+        try:
+            F = cholmod.symbolic(self._A, p=self._cvxopt.matrix(np.arange(self._n)))
+            cholmod.numeric(self._A, F)
+        except ArithmeticError:
+            raise ModelError(f"body {self._name!r}: stiffness not positive definite (a "
+                             "mechanism or a body free to move?)") from None
+        finally:
+            cholmod.options.clear()
+            cholmod.options.update(saved)
+        return F
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        if self._F is None and self._G is None:
+            self._G = self._factorize()
+        x = self._cvxopt.matrix(np.asarray(b, float))
+        self._cholmod.solve(self._G if self._F is None else self._F, x)
+        return np.array(x).ravel()
+
+    def pivots(self, nc: int) -> np.ndarray:
+        """The diagonal of :meth:`trailing` (the factorization's last ``nc`` pivots)."""
+        if self._F is None:
+            self._F = self._factorize()
+        return np.asarray(self._cholmod.diag(self._F)).ravel()[self._n - nc:]
+
+    def trailing(self, nc: int) -> np.ndarray:
+        if self._F is None:
+            self._F = self._factorize()
+        colptr, rows, vals = self._cholmod.getfactor(self._F).CCS
+        self._F = None
+        colptr = np.asarray(colptr).ravel()
+        first = colptr[self._n - nc]
+        rows = np.asarray(rows).ravel()[first:] - (self._n - nc)
+        cols = np.repeat(np.arange(nc), np.diff(colptr[self._n - nc:]))
+        L = np.zeros((nc, nc))
+        L[rows, cols] = np.asarray(vals).ravel()[first:]
+        return L
+
+
+def _factor(K: sp.csc_matrix, name: str, factorization: str):
+    """The Cholesky factorization of the ordered free stiffness: ``"cholmod"``,
+    ``"superlu"``, or ``"auto"`` (CHOLMOD when cvxopt is installed, SuperLU otherwise)."""
+    if factorization == "superlu":
+        return _SuperLU(K, name)
+    if factorization == "auto":
+        try:
+            import cvxopt
+            from cvxopt import cholmod
+        except ImportError:
+            return _SuperLU(K, name)
+    else:
+        cvxopt = require("cvxopt", "fast", "the CHOLMOD factorization")
+        cholmod = require("cvxopt.cholmod", "fast", "the CHOLMOD factorization")
+    return _Cholmod(K, name, cvxopt, cholmod)
+
+
+def _check_pivots(d: np.ndarray, name: str) -> None:
+    """``d``: the diagonal of the trailing block's Cholesky factor. A pivot negligible
+    against the largest (1e-6, the square root of 1e-12 on ``K̂``'s own pivots) makes ``K̂``
+    singular to working accuracy."""
+    if not np.all(d > 1e-6 * np.abs(d).max()):
         raise ModelError(f"body {name!r}: condensed stiffness is singular (a mechanism "
                          "through the contact nodes?)")
-    X, info = lapack.dtrtri(L, lower=1, unitdiag=1, overwrite_c=1)
+
+
+def _flexibility(L: np.ndarray, name: str) -> np.ndarray:
+    """``K̂⁻¹`` from the Cholesky factor ``L`` of the trailing block, ``K̂ = L Lᵀ``:
+    ``K̂⁻¹ = L⁻ᵀ L⁻¹``, one triangular inverse (LAPACK ``dtrtri``) and one triangular
+    product (``dlauum``), a third of the flops of forming ``K̂`` and inverting it by
+    Cholesky."""
+    _check_pivots(np.diagonal(L), name)
+    X, info = lapack.dtrtri(L, lower=1, overwrite_c=1)
     if info:
         raise ModelError(f"body {name!r}: condensed stiffness is singular")
-    X /= np.sqrt(d)[:, None]
-    Bl, info = lapack.dlauum(X, lower=1, overwrite_c=1)  # lower triangle of Yᵀ Y
+    Bl, info = lapack.dlauum(X, lower=1, overwrite_c=1)  # lower triangle of L⁻ᵀ L⁻¹
     Bl = np.tril(Bl)
     return Bl + np.tril(Bl, -1).T
 
 
-def condense(body: Body, nodes) -> Condensed:
-    """Condense ``body`` onto the contact ``nodes`` (one sparse LU factorization)."""
+def condense(body: Body, nodes, *, factorization: str = "auto") -> Condensed:
+    """Condense ``body`` onto the contact ``nodes`` (one sparse Cholesky factorization:
+    ``factorization`` is ``"auto"``, ``"cholmod"`` or ``"superlu"``, module docstring)."""
+    if factorization not in ("auto", "cholmod", "superlu"):
+        raise InputError(f"factorization: {factorization!r} is not 'auto', 'cholmod' or "
+                         "'superlu'")
     nodes = np.unique(np.asarray(nodes, int))
     D, alpha = body.restraint(avoid=nodes)
     free = np.ones(body.ndof, bool)
@@ -169,16 +297,8 @@ def condense(body: Body, nodes) -> Condensed:
     order = np.concatenate([_node_order(body, np.flatnonzero(inner)), c])
     K = body.K[order][:, order].tocsc()
     n, nc = order.size, c.size
-    try:
-        lu = spla.splu(K, permc_spec="NATURAL", diag_pivot_thresh=0.0,
-                       options=dict(SymmetricMode=True)) if n else None
-    except RuntimeError as exc:
-        raise ModelError(f"body {body.name!r}: singular stiffness ({exc}); a mechanism or a "
-                         "body free to move?") from None
-    if lu is not None and not np.array_equal(lu.perm_r, np.arange(n)):
-        raise ModelError(f"body {body.name!r}: stiffness not positive definite (pivoting)")
-    B_free = _flexibility(lu, n, nc, body.name) if nc else np.zeros((0, 0))
-    B = np.zeros((cd.size, cd.size))
-    B[np.ix_(cmask, cmask)] = B_free
-    return Condensed(body=body, nodes=nodes, B=B, alpha=alpha,
+    lu = _factor(K, body.name, factorization) if n else None
+    if nc:
+        _check_pivots(lu.pivots(nc), body.name)
+    return Condensed(body=body, nodes=nodes, alpha=alpha,
                      alpha_c=alpha[cd], constrained=D, _order=order, _cmask=cmask, _lu=lu)

@@ -154,9 +154,12 @@ class ContactModel:
     ----------
     bodies : sequence of :class:`Body` with distinct names
     pairs : sequence of :class:`ContactPair`
+    factorization : ``"auto"`` (CHOLMOD when cvxopt is installed, else SuperLU),
+        ``"cholmod"`` or ``"superlu"``: the sparse Cholesky of each body's condensation
+        (:func:`~lcpfric.fem.condense.condense`)
     """
 
-    def __init__(self, bodies, pairs):
+    def __init__(self, bodies, pairs, *, factorization: str = "auto"):
         self.bodies = {b.name: b for b in bodies}
         if len(self.bodies) != len(bodies):
             raise InputError("bodies: names must be distinct")
@@ -174,7 +177,8 @@ class ContactModel:
             used.setdefault(r.pair.contactor, []).append(r.a)
             used.setdefault(r.pair.target, []).append(r.b)
         self.condensed: dict[str, Condensed] = {
-            nm: condense(self.bodies[nm], np.concatenate(v)) for nm, v in used.items()}
+            nm: condense(self.bodies[nm], np.concatenate(v), factorization=factorization)
+            for nm, v in used.items()}
         self.J = {nm: self._jacobian(nm) for nm in self.condensed}
         self.rigid_slices, m = {}, 0
         for nm, b in self.bodies.items():
@@ -189,7 +193,8 @@ class ContactModel:
         """``J^k = [J_n, J_t]``: forces on body ``name``'s contact dofs (rows of its ``B``)
         per unit ``P`` (columns ``0 … k−1``) and ``S_T`` (columns ``k …``) of each pair."""
         c = self.condensed[name]
-        J_n, J_t = np.zeros((c.B.shape[0], self.k)), np.zeros((c.B.shape[0], self.k))
+        m = c.local.size  # the rows of c.B, without forming it
+        J_n, J_t = np.zeros((m, self.k)), np.zeros((m, self.k))
         s = 0
         for r in self.regions:
             cols = s + np.arange(r.a.size)[:, None]
