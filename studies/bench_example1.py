@@ -7,10 +7,11 @@ Run: ``python studies/bench_example1.py [--refine 1 4 10] [--repeat 3] [--baseli
 
 Each measurement is a fresh interpreter on one BLAS thread that builds the scene and runs its
 history twice (the first run loads the code and warms the caches; the second is measured by
-``time.process_time``); with ``--baseline REV`` the same script runs on ``git archive REV`` in
-a temporary directory, the two alternating (A B A B …) so that a drifting machine moves
-both. The medians of ``repeat`` runs are reported, and the ratio of this checkout to the
-baseline.
+``time.process_time``; the condensation's column includes the stiffness assembly, which it
+asks for first, and the flexibility ``B``, wherever it is formed); with ``--baseline REV``
+the same script runs on ``git archive REV`` in a temporary directory, the two alternating
+(A B A B …) so that a drifting machine moves both. The medians of ``repeat`` runs are
+reported, and the ratio of this checkout to the baseline.
 """
 
 from __future__ import annotations
@@ -46,6 +47,18 @@ def timed(*a, **k):
     parts["condensation"] = parts.get("condensation", 0.0) + time.process_time() - c
     return out
 model.condense = timed
+import functools
+from lcpfric.fem.condense import Condensed
+lazy = Condensed.__dict__.get("B")
+if isinstance(lazy, functools.cached_property):  # B formed when first asked for: time it too
+    def formed(self, _f=lazy.func):
+        c = time.process_time()
+        out = _f(self)
+        parts["condensation"] = parts.get("condensation", 0.0) + time.process_time() - c
+        return out
+    prop = functools.cached_property(formed)
+    prop.__set_name__(Condensed, "B")
+    Condensed.B = prop
 with blas_limit(1):
     for _ in range(2):
         parts.clear()
@@ -72,8 +85,9 @@ def checkout(rev: str, into: Path) -> Path:
 
 
 def probe(code_dir: Path, refine: int) -> dict:
+    # run in code_dir: ``python -c`` puts the working directory first on the path
     out = subprocess.run([sys.executable, "-c", PROBE, str(refine), str(code_dir)], check=True,
-                         capture_output=True, text=True,
+                         capture_output=True, text=True, cwd=str(code_dir),
                          env={**os.environ, "PYTHONPATH": str(code_dir)})
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -103,7 +117,8 @@ def main(argv=None) -> int:
                 if base is not None:
                     then.append(probe(base, refine))
             rows.append((refine, median_of(now), median_of(then) if then else None))
-    head = ("| refine | contact nodes | n | steps | build s | of which condensation s | "
+    head = ("| refine | contact nodes | n | steps | build s | of which condensation s "
+            "(stiffness assembly included) | "
             "history s | build + history s |")
     if args.baseline:
         head += f" baseline {args.baseline}: build + history s | ratio |"

@@ -228,15 +228,10 @@ class _Cholmod:
     def trailing(self, nc: int) -> np.ndarray:
         if self._F is None:
             self._F = self._factorize()
-        colptr, rows, vals = self._cholmod.getfactor(self._F).CCS
+        L = self._cholmod.getfactor(self._F)
         self._F = None
-        colptr = np.asarray(colptr).ravel()
-        first = colptr[self._n - nc]
-        rows = np.asarray(rows).ravel()[first:] - (self._n - nc)
-        cols = np.repeat(np.arange(nc), np.diff(colptr[self._n - nc:]))
-        L = np.zeros((nc, nc))
-        L[rows, cols] = np.asarray(vals).ravel()[first:]
-        return L
+        m = self._n - nc  # the trailing block, dense (column-major, as LAPACK takes it)
+        return np.array(self._cvxopt.matrix(L[m:, m:]))
 
 
 def _factor(K: sp.csc_matrix, name: str, factorization: str):
