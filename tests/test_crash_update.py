@@ -78,3 +78,50 @@ def test_solve_from_the_updated_crash(k, factor):
     s2 = solve(other)
     assert s2.found
     _check(other, s2.w)
+
+
+def test_a_crash_that_lands_hands_on_its_lu():
+    """Example 1's first LCP on the mesh refine=2: the crash lands right after factoring its
+    block, so the solve forms no inverse; the solution's factor solves with the LU, forms
+    the inverse when a warm start has to pivot, and keeps it its own."""
+    from lcpfric.scenes.layer import layer
+
+    prob = layer(refine=2).problem
+    lcp = prob.lcp(None, 0.0)
+    s = solve(lcp, engine="numpy")  # the crash first (with the compiled loop: cold first)
+    assert s.found and s.extras["attempts"][-1] == dict(start="crash", mixed=True,
+                                                        status="solved", pivots=0)
+    assert s.extras["crash"]["updates"] == 0
+    fac = s.factor
+    assert fac.inverse is None and fac.pending
+    _check_contact(lcp, s.w)
+    # the factor's solve against the basis matrix, built here from M and the basis
+    C = lcp.basis_matrix(fac.basis)
+    v = np.random.default_rng(0).standard_normal((lcp.n, 2))
+    x = fac.solve(v)
+    # round-off: 2.7e-17 relative to |C||x| measured; 1e-12 leaves room
+    assert np.max(np.abs(C @ x - v)) <= 1e-12 * np.max(np.abs(C) @ np.abs(x))
+    # a warm start at another load has to pivot: the inverse is formed, and copied
+    later = prob.lcp(None, 2.353)  # slip zones: another basis
+    s2 = solve(later, warm_start=s, engine="numpy")
+    assert s2.found and s2.extras["warm_start"] and s2.iterations > 0
+    _check_contact(later, s2.w)
+    assert not fac.pending
+    G = fac.Kinv.copy()
+    s3 = solve(later, warm_start=s, engine="numpy")
+    assert s3.iterations > 0
+    assert np.array_equal(fac.Kinv, G)  # the warm start pivoted on a copy, not the factor's
+    # solves with the inverse now: the same answer as with the LU, to round-off
+    assert np.max(np.abs(fac.solve(v) - x)) <= 1e-12 * np.max(np.abs(x))
+
+
+def _check_contact(lcp, w):
+    """The LCP's definition from the data (w ≥ 0 off the free rigid-body pairs' split, z ≥ 0,
+    w·z = 0), relative to the sizes of z's terms and of w."""
+    M, r = np.asarray(lcp.M), np.asarray(lcp.r)
+    z = M @ w + r
+    zs = np.abs(M) @ np.abs(w) + np.abs(r)
+    ws = np.max(np.abs(w))
+    assert np.all(w >= 0.0)  # Lemke's answers are clipped at 0 where not free
+    assert np.all(z >= -1e-9 * zs)
+    assert np.max(np.abs(w * z) / np.maximum(zs * ws, 1e-300)) <= 1e-9

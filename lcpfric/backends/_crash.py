@@ -15,16 +15,21 @@ when the number of infeasible variables has not decreased for three iterations.
 
 Cost. The first iterations change hundreds of indices and each takes an LU of the block
 (no copy of ``M[:, W]``: ``z = r + M w`` with ``w = 0`` off ``W``). Once a basis differs
-from the previous one in at most ``_UPDATE_BELOW`` (15 %) of its block, the crash forms the
-explicit inverse of its block (LU and a blocked ``getri``) and reaches every later basis by
-an exact Schur-complement update of that inverse (drop, then border; a complement with
-``rcond < 1e-10`` is refused and the block factored afresh). Measured on one BLAS thread
-at ``p = 570`` (the block of the punch at n = 1200): an LU 4.2 ms, the inverse 13 ms (LU and
-``getri``), an update for ~25 changed indices 3–4.6 ms (three ``p × k × p`` products and a
-``p²`` copy; at 15 % of ``p`` it costs about one LU), a Lemke pivot 0.65 ms. The inverse is
-not extra work: Lemke starts from the crash's basis with exactly this ``K⁻¹`` (``K =
-−M̃[W, W]``, handed over as its factor, no new factorization), which before cost an
-``inv`` of the same block.
+from the previous one in at most ``_UPDATE_BELOW`` (15 %) of its block, the crash factors
+that block (``K = −M̃[W, W]``, an LU kept as its :class:`_Block`) and reaches every later
+basis by an exact Schur-complement update of its explicit inverse (drop, then border; a
+complement with ``rcond < 1e-10`` is refused and the block factored afresh); the inverse
+(a blocked ``getri``) is formed when the first update or Lemke asks for it. Measured on
+one BLAS thread at ``p = 570`` (the block of the punch at n = 1200): an LU 4.2 ms, the
+inverse 13 ms (LU and ``getri``), an update for ~25 changed indices 3–4.6 ms (three ``p × k
+× p`` products and a ``p²`` copy; at 15 % of ``p`` it costs about one LU), a Lemke pivot
+0.65 ms. The inverse is not extra work: Lemke starts from the crash's basis with exactly
+this ``K⁻¹`` (handed over as its factor, no new factorization), which before cost an ``inv``
+of the same block. A crash that lands on the answer right after a factorization hands on
+the LU alone: Lemke's start checks the values from it and stops with no pivot, and the
+solution's factor solves with the LU (Example 1's first LCP on the mesh ``refine=10``,
+n = 1149: 0.035 s of CPU instead of 0.058, medians of 5 fresh interpreters, about 0.9 of one
+LU of its ``M``).
 
 No early stop on a cost model: a Lemke pivot from the near miss costs ~1 ms at ``p = 570``
 (the bordering ones copy ``K⁻¹``), an update 3–4.6 ms, so one more crash iteration pays if
@@ -95,22 +100,53 @@ def _update(status: np.ndarray, open_z: np.ndarray, w: np.ndarray, z: np.ndarray
 
 
 class _Block:
-    """The explicit inverse ``G`` of the principal block ``A[S, S]`` of ``A = −M̃`` (``S``
-    in ``G``'s order), changed to a nearby index set by a Schur-complement update: exact, in
+    """The inverse ``G`` of the principal block ``K = A[S, S]`` of ``A = −M̃`` (``S`` in
+    ``G``'s order), changed to a nearby index set by a Schur-complement update: exact, in
     BLAS-3 products of ``p × k`` (``k`` indices changed), no new factorization. The factor a
-    crash hands to Lemke (``xs = rs = S``, ``Kinv = G``: its reduced basis matrix
-    ``K = −M̃[S, S]``)."""
+    crash hands to Lemke (``xs = rs = S``: its reduced basis matrix ``K``).
+
+    A freshly factored block keeps its LU and forms ``G`` (``getri``) only when it is asked
+    for (:attr:`Kinv`): by an update, or by Lemke once it has to pivot. A crash that lands
+    on the solution is then answered, and its factor handed on (:attr:`lu`), without the
+    inverse."""
 
     owned = True  # Lemke may update ``Kinv`` in place (no copy)
 
-    def __init__(self, S: np.ndarray, G: np.ndarray, updates: int = 0):
+    def __init__(self, S: np.ndarray, G: np.ndarray | None = None, updates: int = 0,
+                 lu: tuple | None = None):
         self.xs = self.rs = S
-        self.Kinv = G
+        self._G = G
+        self.lu = lu  # (lu, piv) of K while G is not formed
         self.updates = updates  # Schur-complement updates since the last factorization
 
     @property
     def S(self) -> np.ndarray:
         return self.xs
+
+    @property
+    def pending(self) -> bool:
+        """Whether ``K⁻¹`` is still only an LU (:attr:`Kinv` would form it)."""
+        return self._G is None
+
+    @property
+    def Kinv(self) -> np.ndarray:
+        """``K⁻¹``, formed from the LU on first use (``LinAlgError`` if it cannot be)."""
+        if self._G is None:
+            lu, piv = self.lu
+            # a blocked inverse needs its workspace (the wrapper's default is one column:
+            # 3× slower at p = 570); the LU is kept (it may have been handed on)
+            G, info = dgetri(lu, piv, lwork=max(1, 64 * lu.shape[0]), overwrite_lu=False)
+            if info != 0 or not np.all(np.isfinite(G)):
+                raise np.linalg.LinAlgError("crash block: singular")
+            self._G = G
+        return self._G
+
+    def apply(self, v: np.ndarray) -> np.ndarray:
+        """``K⁻¹ v``: by the LU while the inverse is not formed."""
+        if self._G is not None:
+            return self._G @ v
+        x, info = dgetrs(self.lu[0], self.lu[1], v)
+        return x
 
     @staticmethod
     def factor(sc: _Scaled, S: np.ndarray) -> _Block | None:
@@ -119,19 +155,20 @@ class _Block:
                 warnings.simplefilter("error", sla.LinAlgWarning)
                 lu, piv = sla.lu_factor(-_principal(sc.M, S), overwrite_a=True,
                                         check_finite=False)
-            # a blocked inverse needs its workspace (the wrapper's default is one column:
-            # 3× slower at p = 570)
-            G, info = dgetri(lu, piv, lwork=max(1, 64 * S.size), overwrite_lu=True)
         except (np.linalg.LinAlgError, sla.LinAlgWarning, ValueError):
             return None
-        if info != 0 or not np.all(np.isfinite(G)):
+        if not np.all(np.isfinite(lu)):
             return None
-        return _Block(S, G)
+        return _Block(S, lu=(lu, piv))
 
     def moved(self, sc: _Scaled, basis: np.ndarray) -> _Block | None:
         """The block of ``basis`` by update, or None where a Schur complement is singular or
         ill-conditioned (then it is factored afresh)."""
-        S, G = self.S, self.Kinv
+        S = self.S
+        try:
+            G = self.Kinv
+        except np.linalg.LinAlgError:
+            return None
         inside = basis[S]
         if not inside.all():  # drop: G_KK − G_KD G_DD⁻¹ G_DK is the inverse of A[K, K]
             d, k = np.flatnonzero(~inside), np.flatnonzero(inside)
@@ -190,12 +227,12 @@ def _solve(A: np.ndarray, B: np.ndarray) -> np.ndarray | None:
 def _values(sc: _Scaled, block: _Block):
     """(w, z) of the complementary basis of ``block`` (one step of iterative refinement:
     the residual of the basic rows is ``z[S]``)."""
-    S, G = block.S, block.Kinv
+    S = block.S
     w = np.zeros(sc.n)
     if S.size:
-        w[S] = G @ sc.r[S]
+        w[S] = block.apply(sc.r[S])
         z = sc.r + sc.M @ w
-        w[S] += G @ z[S]
+        w[S] += block.apply(z[S])
     z = sc.r + sc.M @ w
     z[S] = 0.0
     return w, z

@@ -1,12 +1,15 @@
 """The factor a Lemke solve leaves in ``Solution.factor``: its final basis and the inverse of
-the reduced basis matrix, from which a warm start on the same ``M`` pivots without a new
-factorization (:mod:`lcpfric.backends.lemke`)."""
+the reduced basis matrix (or, where a crash start landed on the answer, that matrix's LU),
+from which a warm start on the same ``M`` pivots without a new factorization
+(:mod:`lcpfric.backends.lemke`)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+from scipy.linalg.lapack import dgetri, dgetrs
 
 from ..errors import InputError
 from ..layout import Layout
@@ -22,16 +25,43 @@ class LemkeFactor:
 
     ``xs`` lists the basic ``w`` indices of the system pivoted on (``scaled``: equilibrated,
     possibly the mixed LCP) in the order of ``Kinv``'s rows, ``rs`` the rows in the order of
-    its columns; ``basis`` is the final basis of the LCP as given.
+    its columns; ``basis`` is the final basis of the LCP as given. ``inverse`` is ``K⁻¹``;
+    where only the LU of ``K`` is known (``lu``, a crash start that needed no pivot), it is
+    None, solves use the LU and :attr:`Kinv` forms the inverse on first use (a warm start
+    that has to pivot).
     """
 
     M: np.ndarray
     xs: np.ndarray
     rs: np.ndarray
-    Kinv: np.ndarray  # of the scaled system
+    inverse: np.ndarray | None  # K⁻¹ of the scaled system
     scaled: _Scaled | None = None
     basis: np.ndarray | None = None
     layout: Layout | None = None  # of the LCP as given
+    lu: tuple | None = None  # (lu, piv) of K when ``inverse`` is None
+
+    @cached_property
+    def Kinv(self) -> np.ndarray:
+        """``K⁻¹`` (formed from :attr:`lu` on first use; ``LinAlgError`` if singular)."""
+        if self.inverse is not None:
+            return self.inverse
+        lu, piv = self.lu
+        G, info = dgetri(lu, piv, lwork=max(1, 64 * lu.shape[0]), overwrite_lu=False)
+        if info != 0 or not np.all(np.isfinite(G)):
+            raise np.linalg.LinAlgError("Lemke factor: singular")
+        return G
+
+    @property
+    def pending(self) -> bool:
+        """Whether ``K⁻¹`` is known only as an LU (a start from it forms the inverse only
+        if it has to pivot)."""
+        return self.inverse is None and "Kinv" not in self.__dict__
+
+    def apply(self, V: np.ndarray) -> np.ndarray:
+        """``K⁻¹ V``."""
+        if self.pending:
+            return dgetrs(self.lu[0], self.lu[1], V)[0]
+        return self.Kinv @ V
 
     def solve(self, v: np.ndarray) -> np.ndarray:
         """``C⁻¹ v`` for the basis matrix ``C`` of ``basis`` (``LCP.basis_matrix``): the
@@ -51,10 +81,10 @@ class LemkeFactor:
         else:
             Vk = V
         Vt = Vk / sc.dz[:, None]
-        XX = self.Kinv @ Vt[self.rs]
+        XX = self.apply(Vt[self.rs])
         Wt = np.zeros_like(Vt)
         Wt[self.xs] = XX
-        XX += self.Kinv @ (Vt + sc.M @ Wt)[self.rs]  # one step of refinement
+        XX += self.apply((Vt + sc.M @ Wt)[self.rs])  # one step of refinement
         Wt[self.xs] = XX  # (products with all of M: no copy of its basic columns)
         Zt = Vt + sc.M @ Wt
         basic = np.zeros(sc.n, dtype=bool)

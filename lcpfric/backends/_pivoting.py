@@ -42,6 +42,7 @@ class _Basis:
         self.xpos = np.full(n, -1, dtype=np.int64)  # slot of w_j in X, or −1
         self.AX = np.zeros((n, cap), order="F")  # columns of C for the X slots
         self.Kinv = np.zeros((0, 0))
+        self.pending = None  # a start's factor whose K⁻¹ is not formed yet (its LU only)
         self.xX = np.zeros(cap)  # basic values of the X slots
         self.z = r.copy()  # values of z (meaningful where z_i is basic)
         self.art_col = None
@@ -54,6 +55,7 @@ class _Basis:
 
     def refactor(self) -> None:
         p = self.p
+        self.pending = None
         if not p:
             self.Kinv = np.zeros((0, 0))
         else:
@@ -62,19 +64,23 @@ class _Basis:
                 self.Kinv = sla.inv(self.K(), check_finite=False)
         self.recompute_values()
 
-    def recompute_values(self) -> None:
+    def recompute_values(self, apply=None) -> None:
+        """The basic values from ``K⁻¹`` (or from ``apply(v) = K⁻¹ v``), with iterative
+        refinement."""
         p, rs = self.p, self.rs[: self.p]
         if p:
+            if apply is None:
+                apply = self.Kinv.__matmul__
             rR = self.r[rs]
             AX = self.AX[:, :p]
-            xX = self.Kinv @ rR
+            xX = apply(rR)
             # iterative refinement while it helps (at most 3 steps: K⁻¹ may carry drift);
             # K x = (C_X x)[R]: one product with the basic columns gives K x and z, no copy
             y = AX @ xX
             res = rR - y[rs]
             size = np.abs(res).max()
             for _ in range(3):
-                step = self.Kinv @ res
+                step = apply(res)
                 xX += step
                 y = AX @ xX
                 res = rR - y[rs]
@@ -87,12 +93,15 @@ class _Basis:
         else:
             self.z = self.r.copy()
 
-    def drift(self, rng) -> float:
+    def drift(self, rng, apply=None) -> float:
+        """``max |K⁻¹ K v − v|`` for a random ``v`` (``apply(y) = K⁻¹ y``: another way to
+        apply the inverse)."""
         p = self.p
         if not p:
             return 0.0
         v = rng.standard_normal(p)
-        return float(np.max(np.abs(self.Kinv @ (self.AX[:, :p] @ v)[self.rs[:p]] - v)))
+        y = (self.AX[:, :p] @ v)[self.rs[:p]]
+        return float(np.max(np.abs((self.Kinv @ y if apply is None else apply(y)) - v)))
 
     def column(self, var: int, is_w: bool) -> np.ndarray:
         """Column of C for variable ``var`` (``w_var``, ``z_var`` or the artificial)."""
@@ -303,7 +312,8 @@ def _start_from(B: _Basis, basis, factor, rng) -> bool:
     idx = np.flatnonzero(basis)
     p = idx.size
     if factor is not None:
-        xs, rs, Kinv = factor.xs, factor.rs, factor.Kinv
+        xs, rs = factor.xs, factor.rs
+        Kinv = None if getattr(factor, "pending", False) else factor.Kinv
         if not (np.array_equal(np.sort(xs), idx) and np.array_equal(np.sort(rs), idx)):
             factor = None
     if factor is None:
@@ -314,11 +324,37 @@ def _start_from(B: _Basis, basis, factor, rng) -> bool:
     B.xpos[xs] = np.arange(p)
     B.rpos[rs] = np.arange(p)
     B.AX[:, :p] = -B.MF[:, xs]
+    if factor is not None and getattr(factor, "pending", False):
+        # an LU (no inverse yet): the values from it, K⁻¹ formed only if Lemke has to pivot
+        # (``_resolve``); held to the test a handed inverse meets
+        if B.drift(rng, factor.apply) < 1e-8:
+            B.pending = factor
+            B.recompute_values(factor.apply)
+            return True
+        factor = None  # as if no factor came: a fresh inverse, checked below
     if factor is not None:  # a crash's own inverse is handed over, a warm start's copied
         B.Kinv = Kinv if getattr(factor, "owned", False) else np.array(Kinv, dtype=float)
         B.recompute_values()
         if B.drift(rng) < 1e-8:
             return True
+    try:
+        B.refactor()
+    except (np.linalg.LinAlgError, sla.LinAlgWarning, ValueError):
+        return False
+    return bool(np.all(np.isfinite(B.Kinv))) and B.drift(rng) < 1e-6
+
+
+def _resolve(B: _Basis, rng) -> bool:
+    """Form ``K⁻¹`` of a start that came as an LU (:attr:`_Basis.pending`) before pivoting;
+    a fresh inverse, checked as a handed one is. False if it cannot be formed."""
+    factor, B.pending = B.pending, None
+    try:
+        K = factor.Kinv
+    except np.linalg.LinAlgError:
+        return False
+    B.Kinv = K if getattr(factor, "owned", False) else np.array(K, dtype=float)
+    if B.drift(rng) < 1e-8:
+        return True
     try:
         B.refactor()
     except (np.linalg.LinAlgError, sla.LinAlgWarning, ValueError):
@@ -343,6 +379,8 @@ def _run(lcp, *, cap_iter, d, check_every, refactor_tol, pivot_tol, basis, facto
     p = B.p
     if feasible(B, tol if feas_tol is None else feas_tol):
         return B, Status.SOLVED, 0, ""
+    if B.pending is not None and not _resolve(B, rng):
+        return B, Status.NUMERICAL_ERROR, 0, "warm-start basis is singular"
     # the artificial column: −d cold; −C·1 from a warm basis (so that C⁻¹a = −1)
     if basis is None:
         B.art_col = -d

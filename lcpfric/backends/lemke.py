@@ -280,8 +280,12 @@ def _result(lcp, sc, B, status, it, msg, extras, t0, point=None):
     p = B.p
     fac = None
     if solved:
-        fac = LemkeFactor(lcp.M, B.xs[:p].copy(), B.rs[:p].copy(), B.Kinv.copy(), sc, basis,
-                          lcp.layout)
+        if B.pending is not None:  # a crash start that needed no pivot: its LU is the factor
+            fac = LemkeFactor(lcp.M, B.xs[:p].copy(), B.rs[:p].copy(), None, sc, basis,
+                              lcp.layout, lu=B.pending.lu)
+        else:
+            fac = LemkeFactor(lcp.M, B.xs[:p].copy(), B.rs[:p].copy(), B.Kinv.copy(), sc,
+                              basis, lcp.layout)
     return BackendResult(
         w=w, status=status, z=None, iterations=it, solve_time=time.perf_counter() - t0,
         basis=basis if solved else None, extras=extras, message=msg,
