@@ -337,6 +337,11 @@ def _start_from(B: _Basis, basis, factor, rng) -> bool:
         B.recompute_values()
         if B.drift(rng) < 1e-8:
             return True
+    return _fresh(B, rng)
+
+
+def _fresh(B: _Basis, rng) -> bool:
+    """``K⁻¹`` of the loaded basis formed afresh and checked; False if it is singular."""
     try:
         B.refactor()
     except (np.linalg.LinAlgError, sla.LinAlgWarning, ValueError):
@@ -353,13 +358,7 @@ def _resolve(B: _Basis, rng) -> bool:
     except np.linalg.LinAlgError:
         return False
     B.Kinv = K if getattr(factor, "owned", False) else np.array(K, dtype=float)
-    if B.drift(rng) < 1e-8:
-        return True
-    try:
-        B.refactor()
-    except (np.linalg.LinAlgError, sla.LinAlgWarning, ValueError):
-        return False
-    return bool(np.all(np.isfinite(B.Kinv))) and B.drift(rng) < 1e-6
+    return B.drift(rng) < 1e-8 or _fresh(B, rng)
 
 
 def _run(lcp, *, cap_iter, d, check_every, refactor_tol, pivot_tol, basis, factor, rng, tol,

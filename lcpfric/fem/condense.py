@@ -17,8 +17,9 @@ internal dofs first (in a minimum-degree order of the internal nodes' graph) and
 dofs last. Eliminating the internal dofs leaves exactly the Schur complement in the trailing
 block, ``K̂ = L_cc L_ccᵀ``, which avoids the ``2 n_c`` triangular solves of ``K_ii⁻¹ K_ic``.
 The factorization is CHOLMOD's supernodal Cholesky (through cvxopt, installed with the
-``fast`` extra) when it can be imported: it factors the dense trailing block with BLAS-3, 4–5×
-faster than SuperLU on Example 1's refined meshes. Otherwise it is SuperLU
+``fast`` extra) when it can be imported: it factors the dense trailing block with BLAS-3,
+and the condensation as a whole takes 2.3× less time than with SuperLU on Example 1's mesh
+``refine=10`` (``studies/bench_condense.py``). Otherwise it is SuperLU
 (``scipy.sparse.linalg.splu``) with diagonal pivoting, ``K = L D Lᵀ``. Either way ``B`` comes
 from the trailing block by a triangular inverse and a triangular product
 (:func:`_flexibility`), and the same factor gives ``T F_ext`` and the whole displacement field
