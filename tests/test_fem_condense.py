@@ -187,3 +187,32 @@ def test_unmatched_nodes_are_named():
     upper = Body("upper", shifted, 1.0, 0.3, supports=[Support("top", "xy")])
     with pytest.raises(ModelError, match=r"contactor nodes \[.*\] at .* no target node"):
         ContactModel([upper, lower], [ContactPair("upper", "bottom", "lower", "top")])
+
+
+def test_condensations_in_threads_match_the_serial_one():
+    """CHOLMOD's options are one dict per process: threads that condense at once must each
+    get the ordering they ask for (a wrong one leaves another block in B). Measured without
+    the lock around them: 1 wrong B in these 600 condensations on 4 threads."""
+    if "cholmod" not in FACTORIZATIONS:
+        pytest.skip("cvxopt (the fast extra) is not installed")
+    from concurrent.futures import ThreadPoolExecutor
+    factorization = "cholmod"
+
+    from lcpfric.fem import condense
+
+    upper, lower = _bodies(True)
+    model = ContactModel([upper, lower], [ContactPair("upper", "bottom", "lower", "top")],
+                         factorization=factorization)
+    nodes = {nm: c.nodes for nm, c in model.condensed.items()}
+    ref = {nm: c.B for nm, c in model.condensed.items()}
+    jobs = [nm for _ in range(300) for nm in ("upper", "lower")]
+
+    def one(nm):
+        c = condense(model.bodies[nm], nodes[nm], factorization=factorization)
+        return nm, c.B
+
+    with ThreadPoolExecutor(4) as ex:
+        for nm, B in ex.map(one, jobs):
+            # the same factorization of the same matrix: identical to round-off (1e-14
+            # relative; measured 0, the same operations in the same order)
+            assert np.abs(B - ref[nm]).max() <= 1e-14 * np.abs(ref[nm]).max(), nm

@@ -29,6 +29,7 @@ A constrained contact component has zero flexibility: its rows and columns of ``
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -182,6 +183,9 @@ class _SuperLU:
         return L * np.sqrt(np.maximum(d, 0.0))
 
 
+_CHOLMOD_LOCK = threading.Lock()
+
+
 class _Cholmod:
     """``K = L Lᵀ`` by CHOLMOD's supernodal Cholesky (cvxopt), in the given order: one
     ordering method (the given one) and no postordering, so the last ``nc`` columns of ``L``
@@ -194,43 +198,50 @@ class _Cholmod:
         self._A = cvxopt.spmatrix(lower.data, lower.indices,
                                   np.repeat(np.arange(n), np.diff(lower.indptr)), (n, n))
         self._n, self._name, self._cvxopt, self._cholmod = n, name, cvxopt, cholmod
+        self._own = threading.Lock()  # getfactor consumes _F: one user of it at a time
         self._F = self._factorize()  # solves, until trailing() reads it out
         self._G = None  # solves after that
 
     def _factorize(self):
+        # CHOLMOD's options are one dict for the whole process: set for this call only, under
+        # the lock (another thread's factorization must not run with them changed under it)
         cholmod = self._cholmod
-        saved = dict(cholmod.options)
-        cholmod.options.clear()
-        cholmod.options.update(supernodal=2, postorder=False, nmethods=1)
-        try:
-            F = cholmod.symbolic(self._A, p=self._cvxopt.matrix(np.arange(self._n)))
-            cholmod.numeric(self._A, F)
-        except ArithmeticError:
-            raise ModelError(f"body {self._name!r}: stiffness not positive definite (a "
-                             "mechanism or a body free to move?)") from None
-        finally:
+        with _CHOLMOD_LOCK:
+            saved = dict(cholmod.options)
             cholmod.options.clear()
-            cholmod.options.update(saved)
+            cholmod.options.update(supernodal=2, postorder=False, nmethods=1)
+            try:
+                F = cholmod.symbolic(self._A, p=self._cvxopt.matrix(np.arange(self._n)))
+                cholmod.numeric(self._A, F)
+            except ArithmeticError:
+                raise ModelError(f"body {self._name!r}: stiffness not positive definite (a "
+                                 "mechanism or a body free to move?)") from None
+            finally:
+                cholmod.options.clear()
+                cholmod.options.update(saved)
         return F
 
     def solve(self, b: np.ndarray) -> np.ndarray:
-        if self._F is None and self._G is None:
-            self._G = self._factorize()
-        x = self._cvxopt.matrix(np.asarray(b, float))
-        self._cholmod.solve(self._G if self._F is None else self._F, x)
+        with self._own:
+            if self._F is None and self._G is None:
+                self._G = self._factorize()
+            x = self._cvxopt.matrix(np.asarray(b, float))
+            self._cholmod.solve(self._G if self._F is None else self._F, x)
         return np.array(x).ravel()
 
     def pivots(self, nc: int) -> np.ndarray:
         """The diagonal of :meth:`trailing` (the factorization's last ``nc`` pivots)."""
-        if self._F is None:
-            self._F = self._factorize()
-        return np.asarray(self._cholmod.diag(self._F)).ravel()[self._n - nc:]
+        with self._own:
+            if self._F is None:
+                self._F = self._factorize()
+            return np.asarray(self._cholmod.diag(self._F)).ravel()[self._n - nc:]
 
     def trailing(self, nc: int) -> np.ndarray:
-        if self._F is None:
-            self._F = self._factorize()
-        L = self._cholmod.getfactor(self._F)
-        self._F = None
+        with self._own:
+            if self._F is None:
+                self._F = self._factorize()
+            L = self._cholmod.getfactor(self._F)
+            self._F = None
         m = self._n - nc  # the trailing block, dense (column-major, as LAPACK takes it)
         return np.array(self._cvxopt.matrix(L[m:, m:]))
 
