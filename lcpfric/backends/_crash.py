@@ -11,7 +11,14 @@ With the layout of (43) the step is taken per contact node, between the statuses
 layout's table (:data:`lcpfric.layout.BASIC`: open, stick, slip+, slip−, each a set of basic
 ``w``; an open node in either of its two bases, :data:`~lcpfric.layout.OPEN_Z` on the slip+
 side), a primal-dual active set iteration; without it, per variable. The iteration stops
-when the number of infeasible variables has not decreased for three iterations.
+when the number of infeasible variables has not decreased for three iterations, or, while
+the best count is above the one at which the caller would use the basis (``enough``; the
+Lemke backend's: ``max(8, n/20)``), when it has not halved in three iterations: such a
+crash would not get there in the iterations left, and each costs an LU. Measured on the
+Siconos fc2d problem 00237 (n = 1128): the counts went 240, 119, 127, 101, 140, … 75 over
+twelve iterations, none usable; it now gives up after five, and the solve took 3.5 LUs of
+its ``M`` instead of 5.0 (medians of three fresh runs each, on the same machine in turn).
+The problems whose crash lands or nearly does stop as before.
 
 Cost. The first iterations change hundreds of indices and each takes an LU of the block
 (no copy of ``M[:, W]``: ``z = r + M w`` with ``w = 0`` off ``W``). Once a basis differs
@@ -303,10 +310,14 @@ def _solve_basis(sc: _Scaled, basis: np.ndarray):
 
 
 def crash(sc: _Scaled, layout: Layout | None, *, iters: int = 12,
-          tol: float = 1e-12) -> tuple[np.ndarray | None, int, float, _Block | None]:
+          tol: float = 1e-12, enough: float = np.inf
+          ) -> tuple[np.ndarray | None, int, float, _Block | None]:
     """(basis, iterations, infeasible, factor): the best basis found, how many of its basic
     values are negative (0: it is a solution), and the inverse of its block when the crash
-    holds it (see the module docstring), else None."""
+    holds it (see the module docstring), else None.
+
+    ``enough``: the count at which the caller would use the basis. Above it, a crash whose
+    best count has not halved in three iterations gives up (module docstring)."""
     free = sc.free if sc.free is not None else np.zeros(sc.n, dtype=bool)
     bounded = ~free
     eps = tol * max(1.0, float(np.abs(sc.r).max()))
@@ -318,7 +329,7 @@ def crash(sc: _Scaled, layout: Layout | None, *, iters: int = 12,
     else:
         basis = sc.r < 0
     best, best_block, best_count, stall = None, None, np.inf, 0
-    block, prev = None, None
+    block, prev, bests = None, None, []
     for it in range(1, iters + 1):
         p = int(np.count_nonzero(basis))
         if block is not None:
@@ -337,7 +348,9 @@ def crash(sc: _Scaled, layout: Layout | None, *, iters: int = 12,
             stall += 1
         if count == 0:
             return basis, it, 0, block
-        if stall >= 3:
+        bests.append(best_count)
+        if stall >= 3 or (best_count > enough and len(bests) > 3
+                          and best_count > 0.5 * bests[-4]):
             return best, it, best_count, best_block
         if structured:
             status, open_z = _update_fast(status, open_z, w, z, layout, eps)

@@ -53,10 +53,11 @@ def starts(lcp: LCP, basis, factor, scale: bool, mixed: bool, use_crash: bool, e
     full, system = pivot_systems(lcp, scale, mixed)
     starts = [("basis", reduce_basis(basis, system, blocks), None, None)]
     if basis is None and use_crash:
-        b, its, bad, block = crash(system, blocks)
+        enough = max(8, n // 20)  # a near miss: used below this many infeasible values
+        b, its, bad, block = crash(system, blocks, enough=enough)
         extras["crash"] = dict(iterations=its, solved=bad == 0, infeasible=bad,
                                updates=0 if block is None else block.updates)
-        if b is not None and bad <= max(8, n // 20):
+        if b is not None and bad <= enough:
             # a near miss: Lemke from it, on a pivot budget (a far one costs more than cold),
             # with the inverse of its block when the crash holds it (no factorization)
             starts.append(("crash", b, 20 + 4 * bad, block))
