@@ -125,3 +125,29 @@ def _check_contact(lcp, w):
     assert np.all(w >= 0.0)  # Lemke's answers are clipped at 0 where not free
     assert np.all(z >= -1e-9 * zs)
     assert np.max(np.abs(w * z) / np.maximum(zs * ws, 1e-300)) <= 1e-9
+
+
+def test_a_crash_that_will_not_be_used_gives_up():
+    """Above the count at which its basis would be used, a crash whose best count has not
+    halved in three iterations stops (fc2d 00237: its counts stay near 100 of n = 1128)."""
+    import glob
+    import os
+
+    from lcpfric.backends._crash import crash
+    from lcpfric.backends._scaling import pivot_systems
+    from lcpfric.io import data_dir, read_siconos
+
+    (path,) = glob.glob(os.path.join(str(data_dir()), "**", "FrictionContactProblem00237*"),
+                        recursive=True)
+    lcp = read_siconos(path)
+    lcp = lcp.lcp() if hasattr(lcp, "lcp") else lcp
+    _, system = pivot_systems(lcp, True, True)
+    enough = max(8, lcp.n // 20)
+    _, its_all, bad_all, _ = crash(system, lcp.layout)  # no use count: the old rule alone
+    _, its, bad, _ = crash(system, lcp.layout, enough=enough)
+    assert bad_all > enough and bad > enough  # unusable either way
+    assert 4 <= its < its_all
+    # and the solve, which then runs cold, is still right (checked from the data)
+    s = solve(lcp)
+    assert s.found
+    _check(lcp, s.w)
