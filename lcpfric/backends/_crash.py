@@ -52,9 +52,10 @@ import warnings
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.linalg.lapack import dgecon, dgetrf, dgetri, dgetrs
+from scipy.linalg.lapack import dgecon, dgetrf, dgetrs
 
 from ..layout import BITS, OPEN_Z, ORDER, Layout, NodeStatus
+from ._factor import lu_inverse
 from ._scaling import _Scaled
 
 __all__ = ["crash"]
@@ -139,13 +140,7 @@ class _Block:
     def Kinv(self) -> np.ndarray:
         """``K⁻¹``, formed from the LU on first use (``LinAlgError`` if it cannot be)."""
         if self._G is None:
-            lu, piv = self.lu
-            # a blocked inverse needs its workspace (the wrapper's default is one column:
-            # 3× slower at p = 570); the LU is kept (it may have been handed on)
-            G, info = dgetri(lu, piv, lwork=max(1, 64 * lu.shape[0]), overwrite_lu=False)
-            if info != 0 or not np.all(np.isfinite(G)):
-                raise np.linalg.LinAlgError("crash block: singular")
-            self._G = G
+            self._G = lu_inverse(*self.lu)  # the LU is kept: it may have been handed on
         return self._G
 
     def apply(self, v: np.ndarray) -> np.ndarray:

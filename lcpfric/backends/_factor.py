@@ -16,7 +16,17 @@ from ..layout import Layout
 from ..lcp import LCP
 from ._scaling import _Scaled
 
-__all__ = ["LemkeFactor", "warm_basis"]
+__all__ = ["LemkeFactor", "warm_basis", "lu_inverse"]
+
+
+def lu_inverse(lu: np.ndarray, piv: np.ndarray) -> np.ndarray:
+    """``K⁻¹`` from the LU of ``K`` (kept: it may be shared), or ``LinAlgError``. A blocked
+    inverse needs its workspace (the wrapper's default is one column: 3× slower at
+    p = 570)."""
+    G, info = dgetri(lu, piv, lwork=max(1, 64 * lu.shape[0]), overwrite_lu=False)
+    if info != 0 or not np.all(np.isfinite(G)):
+        raise np.linalg.LinAlgError("the basis matrix is singular")
+    return G
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,11 +55,7 @@ class LemkeFactor:
         """``K⁻¹`` (formed from :attr:`lu` on first use; ``LinAlgError`` if singular)."""
         if self.inverse is not None:
             return self.inverse
-        lu, piv = self.lu
-        G, info = dgetri(lu, piv, lwork=max(1, 64 * lu.shape[0]), overwrite_lu=False)
-        if info != 0 or not np.all(np.isfinite(G)):
-            raise np.linalg.LinAlgError("Lemke factor: singular")
-        return G
+        return lu_inverse(*self.lu)
 
     @property
     def pending(self) -> bool:

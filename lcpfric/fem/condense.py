@@ -181,9 +181,7 @@ class _SuperLU:
         """The Cholesky factor of the trailing ``nc × nc`` Schur complement (dense, lower):
         ``L_cc D_c^(1/2)``."""
         n = self._lu.shape[0]
-        d = self._lu.U.diagonal()[n - nc:]
-        L = self._lu.L[n - nc:, n - nc:].toarray()
-        return L * np.sqrt(np.maximum(d, 0.0))
+        return self._lu.L[n - nc:, n - nc:].toarray() * self.pivots(nc)
 
 
 _CHOLMOD_LOCK = threading.Lock()
