@@ -69,7 +69,7 @@ from .scaling import rhs_level, solution_level
 
 __all__ = ["Residuals", "ContactResiduals", "Scales", "problem_scales", "residuals", "passes",
            "contact_residuals",
-           "check"]
+           "check", "clear_bound", "compiled_for", "use_compiled"]
 
 _SOLUTION_BELOW_DATA = 1e-4  # how much smaller than the data's a solution's scale may be
 
@@ -234,6 +234,51 @@ def _clear_pass(w, z, zc, Z, w_floor, tol: float) -> bool:
     return max(worst, 0.0) <= tol
 
 
+def clear_bound(zc, r, dz, dw, level, w) -> float:
+    """The clear-pass test of :func:`check` for ``zc = M w + r`` on a single component
+    (``eq.n_comp == 1``), in loops: the largest of the measures :func:`_clear_pass` bounds,
+    with the data's level ``level`` (:func:`lcpfric.scaling.rhs_level`; < 0: computed here),
+    or ``inf`` where that test would not decide (a zero scale, a value not finite). The same
+    arithmetic as :func:`problem_scales` and :func:`_clear_pass`, operation for operation,
+    so the same decision to the bit; written for the compiler (:func:`use_compiled`): on
+    small problems their dozen array operations cost more than the product itself."""
+    n = w.shape[0]
+    if level < 0.0:
+        level = 0.0
+        for i in range(n):
+            level = max(level, abs(r[i] / dz[i]))
+    size = 0.0
+    for j in range(n):
+        if not (np.isfinite(w[j]) and np.isfinite(zc[j])):
+            return np.inf
+        size = max(size, abs(w[j] / dw[j]))
+    size = min(max(size, _SOLUTION_BELOW_DATA * level), level)
+    worst = 0.0
+    for i in range(n):
+        wf = size * dw[i]
+        Z = max(size * dz[i], abs(zc[i] - r[i]) + abs(r[i]))
+        if not (wf > 0.0 and Z > 0.0):
+            return np.inf
+        wrel, zrel = w[i] / wf, zc[i] / Z
+        worst = max(worst, -wrel, -zrel, min(wrel, zrel))
+    return worst
+
+
+_COMPILED_BOUND = [None]  # clear_bound, compiled (use_compiled)
+
+
+def use_compiled(bound) -> None:
+    """Let :func:`check` use ``bound``, :func:`clear_bound` compiled (by the Lemke backend's
+    kernel loader, once numba is loaded in the process), for single-component problems
+    with no ``z`` given."""
+    _COMPILED_BOUND[0] = bound
+
+
+def compiled_for(eq, w: np.ndarray, z) -> bool:
+    """Whether :func:`check` tries the compiled :func:`clear_bound` first."""
+    return _COMPILED_BOUND[0] is not None and z is None and eq.n_comp == 1
+
+
 def residuals(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z=None,
               contact=None) -> Residuals:
     """All the residuals of ``(w, z)`` (``z = M w + r`` when None) with the equilibration
@@ -274,6 +319,9 @@ def check(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z, tol: float,
     """``(passes, M w + r)``: :func:`passes` and the ``z`` it computed on the way
     (``level``: :func:`lcpfric.scaling.rhs_level` of ``r``, when the caller has it)."""
     zc = M @ w + r
+    if compiled_for(eq, w, z) and _COMPILED_BOUND[0](
+            zc, r, eq.dz, eq.dw, -1.0 if level is None else float(level[0]), w) <= tol:
+        return True, zc
     z = zc if z is None else z
     if not (np.isfinite(w).all() and np.isfinite(z).all()):
         return False, zc

@@ -246,9 +246,14 @@ class LCP:
                     and last[0] == w.tobytes()):
                 return True, last[2].copy()
         level = own.get("level")
-        if level is None or level[0] is not units:
+        if level is not None and level[0] is units:
+            level = level[1]
+        elif certificate.compiled_for(units, w, z):
+            level = None  # the compiled test computes it on the way (cheaper than here)
+        else:
             level = own["level"] = (units, rhs_level(units, self.r))
-        ok, zc = certificate.check(self.M, self.r, units, w, z, tol, level[1])
+            level = level[1]
+        ok, zc = certificate.check(self.M, self.r, units, w, z, tol, level)
         if ok and z is None:
             own["passed"] = (w.tobytes(), tol, zc.copy(), units)
         return ok, zc

@@ -11,8 +11,9 @@ Columns, in µs per call (the best of ``--repeat`` means over ``--number`` calls
 "solve", each call on its own :meth:`LCP.with_rhs <lcpfric.LCP.with_rhs>` copy of the
 problem (the same ``M``, a new right-hand side, as a stepper or a re-solve with new data
 makes: what depends on ``M`` alone is computed once, the certificate of each answer anew),
-split into the time in the pivoting (``lcpfric.backends._pivoting._run``, where a compiled
-kernel goes) and outside it; "same LCP", every call on one ``LCP`` object (its answer's
+split into the time in the pivoting (``lcpfric.backends._kernel.cold`` on the one-call path
+of a small cold solve, ``lcpfric.backends._pivoting._run`` on the general path) and outside
+it; "same LCP", every call on one ``LCP`` object (its answer's
 certificate is then remembered); "fresh LCP", each call on a new ``LCP(M, r, layout)``
 (validation, the scales or components of ``M`` included). Baselines measured in the same
 run: one ``scipy.linalg.lu_factor`` of the same ``M``, and the least work a certified
@@ -35,7 +36,7 @@ from benchtools import load_compiled_loop, out_option, report
 
 import lcpfric
 from lcpfric import LCP
-from lcpfric.backends import lemke
+from lcpfric.backends import _kernel, lemke
 from lcpfric.io import data_dir, read_siconos
 from lcpfric.threads import blas_limit
 
@@ -70,14 +71,14 @@ def per_call(fn, number: int, repeat: int) -> float:
     return min(timeit.repeat(fn, number=number, repeat=repeat)) / number
 
 
-class _Pivoting:
-    """Time spent in the backend's pivoting runs (a wrapper around ``lemke._run``)."""
+class _Timed:
+    """Time spent in, and calls of, one function (a wrapper around it)."""
 
-    def __init__(self):
-        self.total = 0.0
-        self.inner = lemke._run
+    def __init__(self, inner):
+        self.total, self.calls, self.inner = 0.0, 0, inner
 
     def __call__(self, *args, **kwargs):
+        self.calls += 1
         t0 = time.perf_counter()
         try:
             return self.inner(*args, **kwargs)
@@ -107,30 +108,33 @@ def measure(name: str, lcp: LCP, number: int, repeat: int) -> dict:
     same = per_call(lambda: lcpfric.solve(lcp), number, repeat)
     few = max(1, number // 4)
     fresh = per_call(lambda: lcpfric.solve(LCP(M, r, layout=lcp.layout)), few, repeat)
-    probe = _Pivoting()
+    runs, one_call = _Timed(lemke._run), _Timed(_kernel.cold)
     batch = copies(lcp, number)
-    lemke._run = probe
+    lemke._run, _kernel.cold = runs, one_call
     try:
         t0 = time.perf_counter()
         for one in batch:
             lcpfric.solve(one)
         whole = time.perf_counter() - t0
     finally:
-        lemke._run = probe.inner
-    share = probe.total / whole  # of the time in the pivoting, measured on its own loop
-    return dict(problem=name, n=n, pivots=int(sol.iterations), found=bool(sol.found),
+        lemke._run, _kernel.cold = runs.inner, one_call.inner
+    # of the time in the pivoting, measured on its own loop
+    share = (runs.total + one_call.total) / whole
+    path = "one call" if one_call.calls and not runs.calls else "general"
+    return dict(problem=name, n=n, pivots=int(sol.iterations), found=bool(sol.found), path=path,
                 start=sol.extras["attempts"][-1]["start"] if sol.extras.get("attempts") else "",
                 us=call * 1e6, pivot_us=call * share * 1e6, outside_us=call * (1 - share) * 1e6,
                 same_us=same * 1e6, fresh_us=fresh * 1e6, lu_us=lu * 1e6, least_us=least * 1e6)
 
 
 def table(rows) -> str:
-    head = ("| problem | n | start | pivots | found | solve | in pivoting | outside | "
+    head = ("| problem | n | path | start | pivots | found | solve | in pivoting | outside | "
             "same LCP | fresh LCP | LU | least | solve / LU | solve / least |")
-    lines = [head, "|" + "---|" * 14]
+    lines = [head, "|" + "---|" * 15]
     for r in rows:
         lines.append(
-            f"| {r['problem']} | {r['n']} | {r['start']} | {r['pivots']} | {r['found']} "
+            f"| {r['problem']} | {r['n']} | {r['path']} | {r['start']} | {r['pivots']} "
+            f"| {r['found']} "
             f"| {r['us']:.0f} | {r['pivot_us']:.0f} | {r['outside_us']:.0f} "
             f"| {r['same_us']:.0f} | {r['fresh_us']:.0f} | {r['lu_us']:.1f} | {r['least_us']:.1f} "
             f"| {r['us'] / r['lu_us']:.0f} | {r['us'] / r['least_us']:.0f} |")
@@ -151,10 +155,12 @@ def main(argv=None) -> int:
         f"numpy {np.__version__}, scipy {scipy.__version__}, Python "
         f"{platform.python_version()}, {platform.machine()}, one BLAS thread; best of "
         f"{args.repeat} means over {args.number} calls; times in µs\n\n" + table(rows) + "\n\n"
-        "\"solve\": a call on a new right-hand side of the same `M`; \"in pivoting\": its "
-        "share in `_pivoting._run`; \"outside\": the rest (registry, scaled systems, crash "
-        "start, certificate, results). \"least\": `M @ w + r` and one residual in Python. "
-        "Goal: under 50 µs per solve for n ≤ 20.\n")
+        "\"path\": \"one call\" where the cold run is made in one compiled call "
+        "(`lemke._quick`: no rigid-body unknowns, n ≤ 40, done within 25 pivots), else "
+        "\"general\". \"solve\": a call on a new right-hand side of the same `M`; \"in "
+        "pivoting\": its share in `_kernel.cold` or `_pivoting._run`; \"outside\": the rest "
+        "(registry, scaled systems, crash start, certificate, results). \"least\": `M @ w + "
+        "r` and one residual in Python. Goal: under 50 µs per solve for n ≤ 20.\n")
     return report(text, args.out, "bench_tiny.md")
 
 

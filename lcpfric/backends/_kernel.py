@@ -252,6 +252,55 @@ def pivots(MF, AX, G, xs, rs, rpos, xpos, xX, z, free, art_col, p, var, is_w, fi
     return CHUNK, taken, p, var, is_w
 
 
+def cold(MF, r, dz, steps, pivot_tol, art_rule, tie, tie_abs, big_among_ties, feas_tol):
+    """Lemke from ``w = 0`` on the scaled LCP ``z̃ = M̃ w̃ + r̃`` (``MF = M̃`` column-major,
+    ``r̃ = r / d_z`` over its largest entry, as :func:`lcpfric.backends._scaling.normalized`
+    makes it for one component) with covering vector 1, up to ``steps`` pivots, the state
+    made here: the first chunk of a cold run of :func:`lcpfric.backends._pivoting._run`,
+    pivot for pivot, in one call (no drift check falls within it when ``steps`` ≤
+    ``check_every``). A start with ``r̃ ≥ −feas_tol`` is the answer with no pivot, as
+    :func:`lcpfric.backends._pivoting.feasible` has it.
+
+    Returns ``(outcome, pivots, xs, rs, K⁻¹, w̃, r̃, level)``: the X slots' variables and
+    R slots' rows, and on SOLVED the basic values recomputed from ``K⁻¹`` (:func:`values`)
+    in ``w̃ ≥ 0``."""
+    n = r.shape[0]
+    cap = n + 1
+    rt = np.empty(n)
+    level = 0.0
+    for i in range(n):
+        rt[i] = r[i] / dz[i]
+        level = max(level, abs(rt[i]))
+    if not level > 0.0:
+        level = 1.0
+    lo = np.inf
+    for i in range(n):
+        rt[i] = rt[i] / level
+        lo = min(lo, rt[i])
+    AX = np.zeros((cap, n)).T  # column-major n × cap, as the Python engine keeps it
+    G = np.zeros((cap, cap))
+    xs = np.empty(cap, dtype=np.int64)
+    rs = np.empty(cap, dtype=np.int64)
+    rpos = np.full(n, -1, dtype=np.int64)
+    xpos = np.full(n, -1, dtype=np.int64)
+    xX = np.zeros(cap)
+    z = rt.copy()
+    wt = np.zeros(n)
+    if lo >= -feas_tol:  # (max |r̃| = 1)
+        return SOLVED, 0, xs[:0].copy(), rs[:0].copy(), G[:0, :0].copy(), wt, rt, level
+    art = np.full(n, -1.0)
+    out, k, p, var, is_w = _loop(
+        MF, AX, G, xs, rs, rpos, xpos, xX, z, np.zeros(n, dtype=np.bool_), art, 0, ART, True,
+        True, steps, pivot_tol, art_rule, tie, tie_abs, big_among_ties,
+        np.zeros((0, 2), dtype=np.int64))
+    if out == SOLVED:
+        values(G, AX, rs, rt, p, xX, z)
+        for s in range(p):
+            if xs[s] >= 0:
+                wt[xs[s]] = max(xX[s], 0.0)
+    return out, k, xs[:p].copy(), rs[:p].copy(), G[:p, :p].copy(), wt, rt, level
+
+
 def _row_times_inverse(AX, G, i, p, out):
     """``out[:p] = AX[i, :p] @ K⁻¹``."""
     for j in range(p):
@@ -393,6 +442,7 @@ def _residual(AX, rs, rR, x, p):
     return res
 
 
+_loop = pivots  # the loop :func:`cold` calls: compiled with it
 _COMPILED = None
 #: seconds of pivoting in the numpy loop, in this process, by solves with engine="auto"
 _NUMPY_SECONDS = [0.0]
@@ -435,18 +485,38 @@ def compiled():
                                   "drift", "values")}
             for name, f in plain.items():
                 g[name] = jit(f)
-            kernel = jit(pivots)
+            kernel = g["_loop"] = jit(pivots)  # (``pivots`` itself stays plain: engine="plain")
+            g["cold"] = jit(getattr(cold, "py_func", cold))
             try:
                 _warm(kernel)  # compiled (or loaded from the cache) here, once
+                _compile_bound(numba)
             except Exception as exc:  # a numba that cannot compile it: the numpy loop
                 import warnings
 
+                from .. import certificate
+
+                certificate.use_compiled(None)
                 g.update(plain)
+                g["cold"], g["_loop"] = getattr(g["cold"], "py_func", g["cold"]), pivots
                 warnings.warn(f"numba could not compile Lemke's pivoting loop ({exc}); "
                               "the numpy loop is used", RuntimeWarning, stacklevel=3)
                 kernel = False
             _COMPILED = kernel
     return _COMPILED or None
+
+
+def _compile_bound(numba) -> None:
+    """The certificate's clear-pass bound (:func:`lcpfric.certificate.clear_bound`),
+    compiled for read-only arrays of any layout (one signature: what a solve passes is
+    read-only or converts to it), and handed to the certificate."""
+    from numba import types
+
+    from .. import certificate
+
+    v = types.Array(types.float64, 1, "A", readonly=True)
+    sig = types.float64(v, v, v, v, types.float64, v)
+    fn = getattr(certificate.clear_bound, "py_func", certificate.clear_bound)
+    certificate.use_compiled(numba.njit(sig, cache=True, nogil=True)(fn))
 
 
 def _warm(kernel) -> None:
@@ -463,6 +533,7 @@ def _warm(kernel) -> None:
     kernel(MF, AX, G, *idx, np.zeros(cap), z, np.zeros(n, dtype=np.bool_), -np.ones(n), 0,
            ART, True, True, 25, 1e-9, True, 1e-12, 1e-14, 1e-3, np.zeros((0, 2), np.int64))
     values(G, AX, idx[1], np.array([-1.0, -1.0]), 0, np.zeros(cap), z)
+    cold(MF, np.array([-1.0, 1.0]), np.ones(n), 25, 1e-9, True, 1e-12, 1e-14, 1e-3, 1e-10)
 
 
 def helpers():

@@ -92,6 +92,19 @@ def _frozen(sc: _Scaled) -> _Scaled:
     return sc
 
 
+def scaled_matrix(lcp: LCP):
+    """``(units, M̃, {})``: the LCP's :attr:`~lcpfric.LCP.pivot_units` and ``M̃`` in them,
+    column-major (as the pivoting reads it) and read-only, kept with ``M`` (every LCP of
+    :meth:`~lcpfric.LCP.with_rhs` shares it; the dict holds what is made from it)."""
+    pu = lcp.pivot_units
+    shared = lcp._shared.get("lemke scaled M")
+    if shared is None or shared[0] is not pu:
+        Ms = np.asfortranarray(pu.scaled(lcp.M))
+        Ms.setflags(write=False)
+        shared = lcp._shared["lemke scaled M"] = (pu, Ms, {})
+    return shared
+
+
 def pivot_systems(lcp: LCP, scale: bool, mixed: bool):
     """``(full, system)``: the LCP in the units it is pivoted in and, with rigid-body
     unknowns, the mixed one (:func:`_free_rigid_body`); kept with the LCP (read-only), the
@@ -106,11 +119,7 @@ def pivot_systems(lcp: LCP, scale: bool, mixed: bool):
         return hit[1], hit[2]
     n = lcp.n
     if scale:
-        shared = lcp._shared.get("lemke scaled M")
-        if shared is None or shared[0] is not pu:
-            Ms = np.asfortranarray(pu.scaled(lcp.M))  # as the pivoting reads it: columns
-            Ms.setflags(write=False)
-            shared = lcp._shared["lemke scaled M"] = (pu, Ms, {})
+        shared = scaled_matrix(lcp)
         full = _frozen(normalized(_Scaled(shared[1], lcp.r / pu.dz, pu.dw, pu.dz), lcp))
     else:
         shared = None

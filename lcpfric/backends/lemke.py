@@ -98,12 +98,14 @@ from ..lcp import LCP
 from ..optional import check
 from ..solution import BackendResult, Status
 from ..threads import blas_limit
+from . import _kernel
 from ._factor import LemkeFactor, warm_basis
-from ._kernel import compiled
+from ._kernel import SOLVED, compiled
 from ._parts import by_parts
 from ._parts import parts as independent_parts
-from ._pivoting import _run
+from ._pivoting import _BIG_AMONG_TIES, _TIE, _TIE_ABS, _run
 from ._rng import LazyRng
+from ._scaling import _Scaled, scaled_matrix
 from ._starts import cold_first, starts
 
 __all__ = ["solve", "LemkeFactor"]
@@ -112,6 +114,10 @@ _THREADS_FROM_N = 200  # below this size pinning costs more than it saves
 # a run's end is polished (once more from its basis) unless its point passes the certificate
 # at this fraction of the tolerance: the decision at tol then does not hang on round-off
 _MARGIN = 0.01
+# a cold start up to this size is tried first in one compiled call (:func:`_quick`): its
+# cold runs take at most 0.63 n pivots on the friction problems measured, so within the
+# call's one chunk of ``check_every`` (25) pivots up to here
+_QUICK_UP_TO = 40
 
 
 def solve(
@@ -159,15 +165,52 @@ def solve(
                 seed=seed, artificial_leaves_on_tie=artificial_leaves_on_tie,
                 blas_threads=blas_threads, mixed=mixed, crash_start=crash_start,
                 ray_restarts=ray_restarts, engine=engine), solve)
+    budget = cold_first(lcp, engine, crash_start, basis, d)
+    if budget is not None and scale and n <= _QUICK_UP_TO:
+        done = _quick(lcp, min(budget, cap_iter, check_every), opts, t0)
+        if done is not None:
+            return done
     try:
         sc, B, status, it, msg, extras, point = _attempts(
             lcp, basis, factor, d, scale, mixed, crash_start, opts, int(ray_restarts),
-            cold_first(lcp, engine, crash_start, basis, d))
+            budget)
     finally:
         rng.release()
     return _result(lcp, sc, B, status, it, msg, extras, t0, point)
 
 
+
+
+def _quick(lcp, steps, opts, t0):
+    """The first chunk of the cold run (:func:`lcpfric.backends._starts.cold_first`) in one
+    compiled call (:func:`lcpfric.backends._kernel.cold`), for a problem small enough that
+    it mostly ends there: the same pivots, point and factor as :func:`_attempts` reaches
+    first, without its per-run set-up (about 100 µs of Python on a problem of 12 unknowns).
+    None when that run does not end on a point that clears the certificate's margin within
+    ``steps`` pivots, when ``M`` has several components (each is normalised on its own) or
+    when the time is up: the general path then starts over (at most ``steps`` pivots lost)."""
+    if lcp.pattern.n_comp != 1 or time.perf_counter() > opts["deadline"]:
+        return None
+    pu, Ms, _ = scaled_matrix(lcp)
+    out, k, xs, rs, Kinv, wt, rt, level = _kernel.cold(
+        Ms, lcp.r, pu.dz, steps, opts["pivot_tol"], bool(opts["art_rule"]), _TIE, _TIE_ABS,
+        _BIG_AMONG_TIES, opts["tol"])
+    if out != SOLVED:
+        return None
+    dw = pu.dw * level
+    w = dw * wt
+    if not lcp.passes(w, None, _MARGIN * opts["tol"]):
+        return None
+    basis = np.zeros(lcp.n, dtype=bool)
+    basis[xs] = True
+    sc = _Scaled(Ms, rt, dw, pu.dz * level)
+    extras = {"warm_start": False, "reused_factor": False, "restarted_cold": False,
+              "attempts": [dict(start="cold", mixed=False, status=Status.SOLVED.value,
+                                pivots=k)]}
+    return BackendResult(w=w, status=Status.SOLVED, z=None, iterations=k,
+                         solve_time=time.perf_counter() - t0, basis=basis, extras=extras,
+                         message="", factor=LemkeFactor(lcp.M, xs, rs, Kinv, sc, basis,
+                                                        lcp.layout))
 
 
 def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts, restarts=0,

@@ -1,0 +1,192 @@
+"""Small cold solves in one compiled call (``lemke._quick``) and the certificate's compiled
+clear-pass test (``certificate.clear_bound``): each is a shortcut that must reach exactly
+what the general path reaches, and hand every case it does not settle to that path.
+
+Each test compares the shortcut with the general path run in the same process (the shortcut
+switched off), and checks the answers against the LCP's definition with code written here."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lcpfric import LCP, Status, certificate, solve
+from lcpfric.backends import _kernel, lemke
+from lcpfric.testing import random_friction_problem
+
+pytest.importorskip("numba")
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _compiled():
+    assert _kernel.compiled() is not None  # the shortcut is taken only with the compiled loop
+
+
+def _general(monkeypatch):
+    """Switch the one-call path off (the general path of ``_attempts`` then runs)."""
+    monkeypatch.setattr(lemke, "_QUICK_UP_TO", -1)
+
+
+class _Calls:
+    """Counts the calls of ``_kernel.cold`` and whether each one's run was used."""
+
+    def __init__(self, monkeypatch):
+        self.inner, self.count = _kernel.cold, 0
+        monkeypatch.setattr(_kernel, "cold", self)
+
+    def __call__(self, *args):
+        self.count += 1
+        return self.inner(*args)
+
+
+def _problems():
+    out = []
+    for k in (1, 2, 4, 7, 10, 13):  # n = 3k ≤ 39 (no rigid bodies: the mixed LCP is not cold)
+        for seed in range(3):
+            prob = random_friction_problem(k, 0.2 + 0.1 * seed, seed=seed)
+            out.append(prob.lcp())
+    rng = np.random.default_rng(5)
+    for n in (3, 8, 20, 40):  # positive definite, non-symmetric: a unique solution
+        A, S = rng.standard_normal((n, n)), rng.standard_normal((n, n))
+        M = A @ A.T / n + 0.1 * np.eye(n) + 0.3 * (S - S.T)
+        out.append(LCP(M, rng.standard_normal(n), name=f"random n={n}"))
+    return out
+
+
+def _scaled(lcp, s):
+    """The LCP in other units: every row of ``z`` and the data times ``s``."""
+    return LCP(s * lcp.M, s * lcp.r, layout=None, name=lcp.name)
+
+
+def _satisfies(lcp, w, tol):
+    """``w`` against the definition, relative to the problem's own sizes: w ≥ 0, z ≥ 0 and
+    min(w, z) = 0 within ``tol`` times the size of each row (the larger of its terms
+    ``Σ|M_ij||w_j| + |r_i|`` and of its largest entry times ``max |w|``: a row with no data
+    whose only term is a round-off of w is judged against the size w gives it) and of w."""
+    M, r = lcp.M, lcp.r
+    z = M @ w + r
+    wsize = np.abs(w).max()
+    rows = np.maximum(np.abs(M) @ np.abs(w) + np.abs(r), np.abs(M).max(axis=1) * wsize)
+    if not (np.all(w >= 0) and np.all(z >= -tol * rows)):
+        return False
+    if wsize == 0:
+        return True  # w = 0: complementary whatever z is
+    zrel = np.divide(z, rows, out=np.zeros_like(z), where=rows > 0)  # (rows = 0: z = 0)
+    return bool(np.all(np.minimum(w / wsize, zrel) <= tol))
+
+
+@pytest.mark.parametrize("scale", [1e-8, 1.0, 1e8])
+def test_the_one_call_path_reaches_the_general_paths_answer(monkeypatch, scale):
+    lcps = [_scaled(p, scale) for p in _problems()]
+    calls = _Calls(monkeypatch)
+    quick = [solve(p) for p in lcps]
+    assert calls.count == len(lcps)  # every one of these took it
+    _general(monkeypatch)
+    general = [solve(p) for p in lcps]
+    assert calls.count == len(lcps)  # and the general path does not
+    for p, a, b in zip(lcps, quick, general, strict=True):
+        assert a.found and b.found, p.name
+        # the same pivots from the same state: the same point, to the bit
+        assert np.array_equal(a.w, b.w), p.name
+        assert np.array_equal(a.basis, b.basis) and a.iterations == b.iterations
+        assert a.extras["attempts"] == b.extras["attempts"]
+        fa, fb = a.factor, b.factor
+        assert np.array_equal(fa.xs, fb.xs) and np.array_equal(fa.rs, fb.rs)
+        assert np.array_equal(fa.Kinv, fb.Kinv)
+        for name in ("M", "r", "dw", "dz"):
+            assert np.array_equal(getattr(fa.scaled, name), getattr(fb.scaled, name))
+        # 1e-10: the certificate's tolerance, the answer checked here by the definition
+        assert _satisfies(p, np.asarray(a.w), 1e-10), p.name
+
+
+def test_a_warm_start_from_its_factor_is_the_general_paths(monkeypatch):
+    prob = random_friction_problem(9, 0.3, seed=4)
+    lcp = prob.lcp()
+    first = solve(lcp)
+    assert first.extras["attempts"][0]["start"] == "cold"
+    # data with a solution by construction, (w*, z*) complementary on a random active set
+    rng = np.random.default_rng(11)
+    active = rng.random(lcp.n) < 0.5
+    w_star = np.where(active, rng.uniform(0.5, 1.5, lcp.n) * np.abs(first.w).max(), 0.0)
+    z_star = np.where(active, 0.0, rng.uniform(0.5, 1.5, lcp.n) * np.abs(lcp.r).max())
+    nxt = lcp.with_rhs(z_star - lcp.M @ w_star)
+    a = solve(nxt, warm_start=first)
+    _general(monkeypatch)
+    b = solve(nxt, warm_start=solve(lcp))
+    assert a.found and a.iterations > 0  # it pivoted from the factor
+    assert np.array_equal(a.w, b.w) and a.iterations == b.iterations
+    assert a.extras["reused_factor"] and b.extras["reused_factor"]
+    assert a.extras["attempts"] == b.extras["attempts"]
+
+
+def test_what_it_cannot_settle_goes_the_general_way(monkeypatch):
+    # every w of the answer basic (r < 0, M near the identity): at least n = 30 pivots,
+    # more than the one call's 25, so the general path takes over and ends as it does
+    # alone; a ray (an infeasible LCP with a copositive-plus M); the time up at once
+    rng = np.random.default_rng(2)
+    n = 30
+    long = LCP(np.eye(n) + 0.01 * rng.standard_normal((n, n)), -rng.uniform(1, 2, n))
+    infeasible = LCP([[1.0, -1.0], [-1.0, 1.0]], [-1.0, -1.0])
+    calls = _Calls(monkeypatch)
+    quick = [solve(long), solve(infeasible), solve(long, time_limit=1e-9)]
+    assert calls.count == 2  # the time limit is checked before the call
+    _general(monkeypatch)
+    general = [solve(long), solve(infeasible), solve(long, time_limit=1e-9)]
+    assert quick[0].found and quick[0].iterations >= n
+    assert _satisfies(long, np.asarray(quick[0].w), 1e-10)
+    assert quick[1].status is Status.RAY_TERMINATION and not quick[1].found
+    assert quick[2].status is Status.TIME_LIMIT
+    for a, b in zip(quick, general, strict=True):
+        assert a.status is b.status and np.array_equal(a.w, b.w)
+        assert a.extras["attempts"] == b.extras["attempts"]
+
+
+def _points(lcp, rng):
+    """Lemke's answer and perturbations of it: near misses, a negative entry, far points."""
+    w = np.asarray(solve(lcp).w)
+    size = np.abs(w).max() + 1e-300
+    return [w, w + 1e-7 * size * rng.standard_normal(w.size),
+            np.where(np.arange(w.size) == rng.integers(w.size), -1e-6 * size, w),
+            np.abs(w + size * rng.standard_normal(w.size)), np.zeros(w.size)]
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_compiled_clear_pass_decides_as_numpy(monkeypatch, seed):
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(1, 9))
+    base = random_friction_problem(k, rng.uniform(0.05, 1.0, k), m=int(rng.integers(0, 3)),
+                                   seed=seed).lcp()
+    compiled = certificate._COMPILED_BOUND[0]
+    assert compiled is not None
+    for s in (1e-8, 1.0, 1e8):
+        lcp = LCP(s * base.M, s * base.r, layout=base.layout)
+        for w in _points(lcp, rng):
+            exact = lcp.residuals(w)
+            for tol in (1e-16, 1e-12, 1e-10, 1e-6, 1e-2, exact.relative * (1 - 1e-3),
+                        exact.relative * (1 + 1e-3)):
+                if not tol > 0:
+                    continue
+                with_it = lcp.with_rhs(lcp.r).passes(w, None, tol)
+                monkeypatch.setattr(certificate, "_COMPILED_BOUND", [None])
+                without = lcp.with_rhs(lcp.r).passes(w, None, tol)
+                monkeypatch.setattr(certificate, "_COMPILED_BOUND", [compiled])
+                assert with_it == without == exact.passes(tol), (s, tol)
+            # the bound bounds the certificate's measure (it is the clear pass's, which
+            # takes a smaller row scale and leaves out the effect of w)
+            zc = lcp.M @ w + lcp.r
+            bound = compiled(zc, lcp.r, lcp.units.dz, lcp.units.dw, -1.0, w)
+            plain = certificate.clear_bound(zc, lcp.r, lcp.units.dz, lcp.units.dw, -1.0, w)
+            assert bound == plain  # the same arithmetic compiled and not
+            assert bound >= exact.relative * (1 - 1e-12)
+
+
+def test_the_compiled_clear_pass_leaves_what_it_cannot_decide():
+    lcp = LCP(np.eye(2), [0.0, 0.0])  # no scale anywhere: only exact zeros pass
+    dz, dw = lcp.units.dz, lcp.units.dw
+    compiled = certificate._COMPILED_BOUND[0]
+    zero = np.zeros(2)
+    assert compiled(lcp.r.copy(), lcp.r, dz, dw, -1.0, zero) == np.inf
+    assert lcp.passes(zero) and not lcp.with_rhs(lcp.r).passes(np.array([1e-300, 0.0]))
+    nan = np.array([np.nan, 0.0])
+    assert compiled(np.array([np.nan, 1.0]), np.array([0.0, 1.0]), dz, dw, -1.0, nan) == np.inf
+    assert not LCP(np.eye(2), [0.0, 1.0]).passes(nan)
