@@ -313,7 +313,8 @@ def solve(
     else:
         fn, fixed = _resolve(backend)
         label = backend
-    _check_native(fn, label, native)
+    if native:
+        _check_native(fn, label, native)
     if _accepts(fn, "time_limit"):  # a user's backend function may not know the limit
         fixed = dict(fixed, time_limit=limit)
     t0 = time.perf_counter()

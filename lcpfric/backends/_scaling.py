@@ -11,11 +11,12 @@ from ..lcp import LCP
 from ..scaling import component_max
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(eq=False)
 class _Scaled:
     """``z̃ = M̃ w̃ + r̃`` with ``M̃ = D_z⁻¹ M D_w``, ``r̃ = D_z⁻¹ r`` (``w = D_w w̃``,
     ``z = D_z z̃``): positive diagonal scalings keep complementarity, so the scaled LCP has
-    the same bases and solutions."""
+    the same bases and solutions. (Not frozen: one is made per solve, and a frozen
+    dataclass takes twice as long to make; nothing assigns to one once made.)"""
 
     M: np.ndarray
     r: np.ndarray

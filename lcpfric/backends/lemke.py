@@ -53,7 +53,10 @@ one (no factorization). ``extras["crash"]`` says how it went. With
 ``crash_start=False`` the method is Lemke's from ``w = 0``, pivot for pivot. With the
 compiled loop and below n = 600 (no rigid-body unknowns) a cold run on a budget of n + 20
 pivots comes first and the crash only if it fails: there the crash's LUs cost more than the
-pivots they save (the measured ratios are in :mod:`lcpfric.backends._starts`).
+pivots they save (the measured ratios are in :mod:`lcpfric.backends._starts`). Up to 40
+unknowns that cold run's first ``check_every`` pivots are made in one compiled call
+(:func:`_quick`), which saves the general path's per-run set-up: the same pivots and answer,
+and where that call does not settle the problem the general path starts over.
 
 Restarts. Lemke's method can end on a ray although a solution exists unless ``M`` is
 copositive-plus (Cottle, Pang & Stone, Thm 4.4.13), and the ``M`` of (43) is not for μ > 0.
