@@ -378,12 +378,17 @@ def _drop(AX, G, xs, rs, rpos, xpos, xX, s, c, p, n):
 
 
 def drift(G, AX, rs, p, v):
-    """``max |K⁻¹ K v − v|`` (``K = AX[rs, :p]``), the check of the updated inverse."""
-    Kv = np.zeros(p)
+    """``max |K⁻¹ K v − v|`` (``K = AX[rs, :p]``), the check of the updated inverse (``K v``
+    as the rows ``R`` of ``A_X v``, read down the columns)."""
+    n = AX.shape[0]
+    y = np.zeros(n)
     for s in range(p):
         f = v[s]
-        for j in range(p):
-            Kv[j] += AX[rs[j], s] * f
+        for i in range(n):
+            y[i] += AX[i, s] * f
+    Kv = np.empty(p)
+    for j in range(p):
+        Kv[j] = y[rs[j]]
     worst = 0.0
     for i in range(p):
         acc = 0.0
@@ -395,51 +400,58 @@ def drift(G, AX, rs, p, v):
 
 def values(G, AX, rs, r, p, xX, z):
     """The basic values from ``K⁻¹`` (``x_X = K⁻¹ r_R``, refined while the residual halves,
-    at most 3 steps) and ``z = r − A_X x_X`` on the rows where ``z`` is basic."""
+    at most 3 steps) and ``z = r − A_X x_X`` on the rows where ``z`` is basic: the numpy
+    engine's :meth:`~lcpfric.backends._pivoting._Basis.recompute_values`, step for step. Each
+    residual comes from one product with the basic columns over all rows (``y = A_X x``,
+    read down the columns: it vectorizes, where gathering the rows of ``K`` does not; 4×
+    faster at p = 150), which gives ``z = r − y`` at the end as well."""
     n = r.shape[0]
     rR = np.empty(p)
     for j in range(p):
         rR[j] = r[rs[j]]
     x = np.zeros(p)
-    for i in range(p):
-        acc = 0.0
-        for j in range(p):
-            acc += G[i, j] * rR[j]
-        x[i] = acc
-    res = _residual(AX, rs, rR, x, p)
-    size = 0.0
-    for j in range(p):
-        size = max(size, abs(res[j]))
+    _times_inverse(G, rR, p, x)
+    y = np.empty(n)
+    res = np.empty(p)
+    step = np.empty(p)
+    size = _residual(AX, rs, rR, x, p, y, res)
     for _ in range(3):
+        _times_inverse(G, res, p, step)
         for i in range(p):
-            acc = 0.0
-            for j in range(p):
-                acc += G[i, j] * res[j]
-            x[i] += acc
-        res = _residual(AX, rs, rR, x, p)
-        new = 0.0
-        for j in range(p):
-            new = max(new, abs(res[j]))
+            x[i] += step[i]
+        new = _residual(AX, rs, rR, x, p, y, res)
         if not new < 0.5 * size:
             break
         size = new
     for i in range(p):
         xX[i] = x[i]
     for i in range(n):
-        z[i] = r[i]
+        z[i] = r[i] - y[i]
+
+
+def _times_inverse(G, v, p, out):
+    """``out = K⁻¹ v`` (``K⁻¹ = G[:p, :p]``)."""
+    for i in range(p):
+        acc = 0.0
+        for j in range(p):
+            acc += G[i, j] * v[j]
+        out[i] = acc
+
+
+def _residual(AX, rs, rR, x, p, y, res):
+    """``y = A_X x`` (all rows) and ``res = r_R − y_R``; returns ``max |res|``."""
+    n = y.shape[0]
+    for i in range(n):
+        y[i] = 0.0
     for s in range(p):
         f = x[s]
         for i in range(n):
-            z[i] -= AX[i, s] * f
-
-
-def _residual(AX, rs, rR, x, p):
-    res = rR.copy()
-    for s in range(p):
-        f = x[s]
-        for j in range(p):
-            res[j] -= AX[rs[j], s] * f
-    return res
+            y[i] += AX[i, s] * f
+    size = 0.0
+    for j in range(p):
+        res[j] = rR[j] - y[rs[j]]
+        size = max(size, abs(res[j]))
+    return size
 
 
 _loop = pivots  # the loop :func:`cold` calls: compiled with it
@@ -482,7 +494,7 @@ def compiled():
             g = globals()
             plain = {name: getattr(g[name], "py_func", g[name])  # (compiled before: its source)
                      for name in ("_row_times_inverse", "_lexmin", "_drop", "_residual",
-                                  "drift", "values")}
+                                  "_times_inverse", "drift", "values")}
             for name, f in plain.items():
                 g[name] = jit(f)
             kernel = g["_loop"] = jit(pivots)  # (``pivots`` itself stays plain: engine="plain")
