@@ -234,29 +234,35 @@ def _clear_pass(w, z, zc, Z, w_floor, tol: float) -> bool:
     return max(worst, 0.0) <= tol
 
 
-def clear_bound(zc, r, dz, dw, level, w) -> float:
-    """The clear-pass test of :func:`check` for ``zc = M w + r`` on a single component
-    (``eq.n_comp == 1``), in loops: the largest of the measures :func:`_clear_pass` bounds,
-    with the data's level ``level`` (:func:`lcpfric.scaling.rhs_level`; < 0: computed here),
-    or ``inf`` where that test would not decide (a zero scale, a value not finite). The same
-    arithmetic as :func:`problem_scales` and :func:`_clear_pass`, operation for operation,
-    so the same decision to the bit; written for the compiler (:func:`use_compiled`): on
-    small problems their dozen array operations cost more than the product itself."""
+def clear_bound(zc, r, dz, dw, row_comp, col_comp, level, w) -> float:
+    """The clear-pass test of :func:`check` for ``zc = M w + r``, in loops: the largest of
+    the measures :func:`_clear_pass` bounds, with the data's level per component ``level``
+    (:func:`lcpfric.scaling.rhs_level`, or ``-1`` entries: computed here; ``row_comp``,
+    ``col_comp`` the components' labels), or ``inf`` where that test would not decide (a
+    zero scale, a value not finite). The same arithmetic as :func:`problem_scales` and
+    :func:`_clear_pass`, operation for operation, so the same decision to the bit; written
+    for the compiler (:func:`use_compiled`): on small problems their dozen array operations
+    cost more than the product itself."""
     n = w.shape[0]
-    if level < 0.0:
-        level = 0.0
+    k = level.shape[0]
+    data = level.copy()
+    if k and data[0] < 0.0:
+        data[:] = 0.0
         for i in range(n):
-            level = max(level, abs(r[i] / dz[i]))
-    size = 0.0
+            c = row_comp[i]
+            data[c] = max(data[c], abs(r[i] / dz[i]))
+    size = np.zeros(k)
     for j in range(n):
         if not (np.isfinite(w[j]) and np.isfinite(zc[j])):
             return np.inf
-        size = max(size, abs(w[j] / dw[j]))
-    size = min(max(size, _SOLUTION_BELOW_DATA * level), level)
+        c = col_comp[j]
+        size[c] = max(size[c], abs(w[j] / dw[j]))
+    for c in range(k):
+        size[c] = min(max(size[c], _SOLUTION_BELOW_DATA * data[c]), data[c])
     worst = 0.0
     for i in range(n):
-        wf = size * dw[i]
-        Z = max(size * dz[i], abs(zc[i] - r[i]) + abs(r[i]))
+        wf = size[col_comp[i]] * dw[i]
+        Z = max(size[row_comp[i]] * dz[i], abs(zc[i] - r[i]) + abs(r[i]))
         if not (wf > 0.0 and Z > 0.0):
             return np.inf
         wrel, zrel = w[i] / wf, zc[i] / Z
@@ -267,16 +273,27 @@ def clear_bound(zc, r, dz, dw, level, w) -> float:
 _COMPILED_BOUND = [None]  # clear_bound, compiled (use_compiled)
 
 
+class _Unknown(dict):
+    """``n_comp`` → a read-only vector of −1 (the level to be computed by the bound)."""
+
+    def __missing__(self, k):
+        v = self[k] = np.full(k, -1.0)
+        v.setflags(write=False)
+        return v
+
+
+_UNKNOWN = _Unknown()
+
+
 def use_compiled(bound) -> None:
     """Let :func:`check` use ``bound``, :func:`clear_bound` compiled (by the Lemke backend's
-    kernel loader, once numba is loaded in the process), for single-component problems
-    with no ``z`` given."""
+    kernel loader, once numba is loaded in the process), where no ``z`` is given."""
     _COMPILED_BOUND[0] = bound
 
 
 def compiled_for(eq, w: np.ndarray, z) -> bool:
     """Whether :func:`check` tries the compiled :func:`clear_bound` first."""
-    return _COMPILED_BOUND[0] is not None and z is None and eq.n_comp == 1
+    return _COMPILED_BOUND[0] is not None and z is None
 
 
 def residuals(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z=None,
@@ -320,7 +337,8 @@ def check(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z, tol: float,
     (``level``: :func:`lcpfric.scaling.rhs_level` of ``r``, when the caller has it)."""
     zc = M @ w + r
     if compiled_for(eq, w, z) and _COMPILED_BOUND[0](
-            zc, r, eq.dz, eq.dw, -1.0 if level is None else float(level[0]), w) <= tol:
+            zc, r, eq.dz, eq.dw, eq.row_comp, eq.col_comp,
+            _UNKNOWN[eq.n_comp] if level is None else level, w) <= tol:
         return True, zc
     z = zc if z is None else z
     if not (np.isfinite(w).all() and np.isfinite(z).all()):

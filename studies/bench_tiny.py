@@ -156,11 +156,12 @@ def main(argv=None) -> int:
         f"{platform.python_version()}, {platform.machine()}, one BLAS thread; best of "
         f"{args.repeat} means over {args.number} calls; times in µs\n\n" + table(rows) + "\n\n"
         "\"path\": \"one call\" where the cold run is made in one compiled call "
-        "(`lemke._quick`: no rigid-body unknowns, n ≤ 40, done within 25 pivots), else "
-        "\"general\". \"solve\": a call on a new right-hand side of the same `M`; \"in "
-        "pivoting\": its share in `_kernel.cold` or `_pivoting._run`; \"outside\": the rest "
-        "(registry, scaled systems, crash start, certificate, results). \"least\": `M @ w + "
-        "r` and one residual in Python. Goal: under 50 µs per solve for n ≤ 20.\n")
+        "(`lemke._quick`: the cold run tried first, below n = 600 without rigid-body "
+        "unknowns), else \"general\". \"solve\": a call on a new right-hand side of the "
+        "same `M`; \"in pivoting\": its share in `_kernel.cold` or `_pivoting._run`; "
+        "\"outside\": the rest (registry, scaled systems, crash start, certificate, "
+        "results). \"least\": `M @ w + r` and one residual in Python. Goal: under 50 µs per "
+        "solve for n ≤ 20.\n")
     return report(text, args.out, "bench_tiny.md")
 
 

@@ -1,4 +1,4 @@
-"""Small cold solves in one compiled call (``lemke._quick``) and the certificate's compiled
+"""Cold solves in one compiled call (``lemke._quick``) and the certificate's compiled
 clear-pass test (``certificate.clear_bound``): each is a shortcut that must reach exactly
 what the general path reaches, and hand every case it does not settle to that path.
 
@@ -24,7 +24,7 @@ def _compiled():
 
 def _general(monkeypatch):
     """Switch the one-call path off (the general path of ``_attempts`` then runs)."""
-    monkeypatch.setattr(lemke, "_QUICK_UP_TO", -1)
+    monkeypatch.setattr(lemke, "_quick", lambda *args: None)
 
 
 class _Calls:
@@ -39,17 +39,27 @@ class _Calls:
         return self.inner(*args)
 
 
+def _random_pd(rng, n):
+    """A positive definite, non-symmetric ``M`` (a unique solution for every ``r``)."""
+    A, S = rng.standard_normal((n, n)), rng.standard_normal((n, n))
+    return A @ A.T / n + 0.1 * np.eye(n) + 0.3 * (S - S.T)
+
+
 def _problems():
+    # no rigid bodies (the mixed LCP of one starts from a basis, not cold); one chunk of
+    # pivots (n ≤ 39) and several (n up to 240), and a matrix of two independent blocks
     out = []
-    for k in (1, 2, 4, 7, 10, 13):  # n = 3k ≤ 39 (no rigid bodies: the mixed LCP is not cold)
-        for seed in range(3):
+    for k in (1, 2, 4, 7, 10, 13, 30, 80):
+        for seed in range(3 if k < 30 else 1):
             prob = random_friction_problem(k, 0.2 + 0.1 * seed, seed=seed)
             out.append(prob.lcp())
     rng = np.random.default_rng(5)
-    for n in (3, 8, 20, 40):  # positive definite, non-symmetric: a unique solution
-        A, S = rng.standard_normal((n, n)), rng.standard_normal((n, n))
-        M = A @ A.T / n + 0.1 * np.eye(n) + 0.3 * (S - S.T)
-        out.append(LCP(M, rng.standard_normal(n), name=f"random n={n}"))
+    for n in (3, 8, 20, 40, 120):
+        out.append(LCP(_random_pd(rng, n), rng.standard_normal(n), name=f"random n={n}"))
+    M = np.zeros((60, 60))
+    M[:25, :25], M[25:, 25:] = _random_pd(rng, 25), _random_pd(rng, 35)
+    r = rng.standard_normal(60) * np.where(np.arange(60) < 25, 1e-6, 1.0)  # far apart
+    out.append(LCP(M, r, name="two blocks"))
     return out
 
 
@@ -120,25 +130,33 @@ def test_a_warm_start_from_its_factor_is_the_general_paths(monkeypatch):
 
 
 def test_what_it_cannot_settle_goes_the_general_way(monkeypatch):
-    # every w of the answer basic (r < 0, M near the identity): at least n = 30 pivots,
-    # more than the one call's 25, so the general path takes over and ends as it does
-    # alone; a ray (an infeasible LCP with a copositive-plus M); the time up at once
+    # each case ends the call without an answer, and the general path, starting over, must
+    # end as it does alone: a ray (an infeasible LCP with a copositive-plus M); a run that
+    # spends its budget (max_iter 12, where at least n = 30 pivots are needed); a drift check
+    # that asks for a refactorization at the first check (refactor_tol 0: the Python loop
+    # refactors there, from the same draw of the generator); the time up at once, and a time
+    # limit too short for a run of several chunks in one call
     rng = np.random.default_rng(2)
     n = 30
     long = LCP(np.eye(n) + 0.01 * rng.standard_normal((n, n)), -rng.uniform(1, 2, n))
     infeasible = LCP([[1.0, -1.0], [-1.0, 1.0]], [-1.0, -1.0])
+    cases = [(infeasible, {}), (long, dict(max_iter=12)), (long, dict(refactor_tol=0.0)),
+             (long, dict(time_limit=1e-9)), (long, dict(time_limit=0.5))]
     calls = _Calls(monkeypatch)
-    quick = [solve(long), solve(infeasible), solve(long, time_limit=1e-9)]
-    assert calls.count == 2  # the time limit is checked before the call
+    quick = [solve(p, **o) for p, o in cases]
+    assert calls.count == 3  # the last two: the time is checked before the call
     _general(monkeypatch)
-    general = [solve(long), solve(infeasible), solve(long, time_limit=1e-9)]
-    assert quick[0].found and quick[0].iterations >= n
-    assert _satisfies(long, np.asarray(quick[0].w), 1e-10)
-    assert quick[1].status is Status.RAY_TERMINATION and not quick[1].found
-    assert quick[2].status is Status.TIME_LIMIT
+    general = [solve(p, **o) for p, o in cases]
+    assert quick[0].status is Status.RAY_TERMINATION and not quick[0].found
+    assert quick[1].extras["attempts"][0] == dict(start="cold", mixed=False,
+                                                  status="iteration limit", pivots=12)
+    assert quick[2].found and quick[2].iterations >= n
+    assert quick[3].status is Status.TIME_LIMIT and quick[4].found
     for a, b in zip(quick, general, strict=True):
         assert a.status is b.status and np.array_equal(a.w, b.w)
+        assert a.iterations == b.iterations
         assert a.extras["attempts"] == b.extras["attempts"]
+    assert _satisfies(long, np.asarray(quick[2].w), 1e-10)
 
 
 def _points(lcp, rng):
@@ -174,19 +192,53 @@ def test_the_compiled_clear_pass_decides_as_numpy(monkeypatch, seed):
             # the bound bounds the certificate's measure (it is the clear pass's, which
             # takes a smaller row scale and leaves out the effect of w)
             zc = lcp.M @ w + lcp.r
-            bound = compiled(zc, lcp.r, lcp.units.dz, lcp.units.dw, -1.0, w)
-            plain = certificate.clear_bound(zc, lcp.r, lcp.units.dz, lcp.units.dw, -1.0, w)
+            bound, plain = (f(zc, lcp.r, *_labels(lcp), w)
+                            for f in (compiled, certificate.clear_bound))
             assert bound == plain  # the same arithmetic compiled and not
             assert bound >= exact.relative * (1 - 1e-12)
 
 
+def _labels(lcp):
+    """``(dz, dw, row_comp, col_comp, level)`` of ``lcp`` for ``clear_bound``, the level to
+    be computed there."""
+    u = lcp.units
+    return u.dz, u.dw, u.row_comp, u.col_comp, np.full(u.n_comp, -1.0)
+
+
 def test_the_compiled_clear_pass_leaves_what_it_cannot_decide():
     lcp = LCP(np.eye(2), [0.0, 0.0])  # no scale anywhere: only exact zeros pass
-    dz, dw = lcp.units.dz, lcp.units.dw
     compiled = certificate._COMPILED_BOUND[0]
     zero = np.zeros(2)
-    assert compiled(lcp.r.copy(), lcp.r, dz, dw, -1.0, zero) == np.inf
+    assert compiled(lcp.r.copy(), lcp.r, *_labels(lcp), zero) == np.inf
     assert lcp.passes(zero) and not lcp.with_rhs(lcp.r).passes(np.array([1e-300, 0.0]))
     nan = np.array([np.nan, 0.0])
-    assert compiled(np.array([np.nan, 1.0]), np.array([0.0, 1.0]), dz, dw, -1.0, nan) == np.inf
-    assert not LCP(np.eye(2), [0.0, 1.0]).passes(nan)
+    other = LCP(np.eye(2), [0.0, 1.0])
+    assert compiled(np.array([np.nan, 1.0]), other.r, *_labels(other), nan) == np.inf
+    assert not other.passes(nan)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_compiled_clear_pass_decides_as_numpy_on_several_components(monkeypatch, seed):
+    # independent blocks whose data differ by orders of magnitude: each judged on its own
+    rng = np.random.default_rng(seed)
+    sizes = rng.integers(1, 9, 3)
+    n = int(sizes.sum())
+    M = np.zeros((n, n))
+    at = np.cumsum(np.concatenate([[0], sizes]))
+    for a, b in zip(at[:-1], at[1:], strict=True):
+        M[a:b, a:b] = _random_pd(rng, b - a)
+    r = rng.standard_normal(n) * 10.0 ** rng.uniform(-8, 8, n).round()
+    compiled = certificate._COMPILED_BOUND[0]
+    for s in (1e-8, 1.0, 1e8):
+        lcp = LCP(s * M, s * r)
+        assert lcp.units.n_comp >= 3
+        for w in _points(lcp, rng):
+            exact = lcp.residuals(w)
+            for tol in (1e-12, 1e-6, exact.relative * (1 - 1e-3), exact.relative * (1 + 1e-3)):
+                if not tol > 0:
+                    continue
+                with_it = lcp.with_rhs(lcp.r).passes(w, None, tol)
+                monkeypatch.setattr(certificate, "_COMPILED_BOUND", [None])
+                without = lcp.with_rhs(lcp.r).passes(w, None, tol)
+                monkeypatch.setattr(certificate, "_COMPILED_BOUND", [compiled])
+                assert with_it == without == exact.passes(tol), (s, tol)

@@ -28,6 +28,7 @@ import numpy as np
 ART = -1
 # outcomes of one call
 CHUNK, SOLVED, RAY, NO_CANDIDATE = 0, 1, 2, 3
+REFACTOR = 4  # (:func:`cold`: a drift that needs a refactorization)
 
 
 def pivots(MF, AX, G, xs, rs, rpos, xpos, xX, z, free, art_col, p, var, is_w, first, steps,
@@ -252,30 +253,39 @@ def pivots(MF, AX, G, xs, rs, rpos, xpos, xX, z, free, art_col, p, var, is_w, fi
     return CHUNK, taken, p, var, is_w
 
 
-def cold(MF, r, dz, steps, pivot_tol, art_rule, tie, tie_abs, big_among_ties, feas_tol):
-    """Lemke from ``w = 0`` on the scaled LCP ``z̃ = M̃ w̃ + r̃`` (``MF = M̃`` column-major,
-    ``r̃ = r / d_z`` over its largest entry, as :func:`lcpfric.backends._scaling.normalized`
-    makes it for one component) with covering vector 1, up to ``steps`` pivots, the state
-    made here: the first chunk of a cold run of :func:`lcpfric.backends._pivoting._run`,
-    pivot for pivot, in one call (no drift check falls within it when ``steps`` ≤
-    ``check_every``). A start with ``r̃ ≥ −feas_tol`` is the answer with no pivot, as
-    :func:`lcpfric.backends._pivoting.feasible` has it.
+def cold(MF, r, dz, row_comp, n_comp, budget, check_every, refactor_tol, normals, pivot_tol,
+         art_rule, tie, tie_abs, big_among_ties, feas_tol):
+    """A cold run of :func:`lcpfric.backends._pivoting._run` in one call, pivot for pivot:
+    Lemke from ``w = 0`` with covering vector 1 on the scaled LCP ``z̃ = M̃ w̃ + r̃``
+    (``MF = M̃`` column-major; ``r̃ = r / d_z`` over its largest entry in each component of
+    ``row_comp``, as :func:`lcpfric.backends._scaling.normalized` makes it), up to
+    ``budget`` pivots, its state made here. Every ``check_every`` pivots the drift is
+    measured with the next ``p`` of ``normals`` (drawn beforehand from the solve's generator,
+    whose draws are the same however they are split: the Python loop's vectors) and the
+    values recomputed, as :func:`~lcpfric.backends._pivoting._loop_kernel` does between its
+    calls; a drift above ``refactor_tol``, which needs a refactorization, ends the call
+    (REFACTOR). A start with ``r̃ ≥ −feas_tol`` is the answer with no pivot
+    (:func:`lcpfric.backends._pivoting.feasible`).
 
-    Returns ``(outcome, pivots, xs, rs, K⁻¹, w̃, r̃, level)``: the X slots' variables and
-    R slots' rows, and on SOLVED the basic values recomputed from ``K⁻¹`` (:func:`values`)
-    in ``w̃ ≥ 0``."""
+    Returns ``(outcome, pivots, normals used, xs, rs, K⁻¹, w̃, r̃, level)``: SOLVED, RAY (also
+    for the artificial's step finding no row), CHUNK (the budget spent) or REFACTOR; the X
+    slots' variables, the R slots' rows, and on SOLVED the basic values recomputed from
+    ``K⁻¹`` (:func:`values`) in ``w̃ ≥ 0``; ``level`` the largest ``|r / d_z|`` per
+    component."""
     n = r.shape[0]
     cap = n + 1
     rt = np.empty(n)
-    level = 0.0
+    level = np.zeros(n_comp)
     for i in range(n):
         rt[i] = r[i] / dz[i]
-        level = max(level, abs(rt[i]))
-    if not level > 0.0:
-        level = 1.0
+        c = row_comp[i]
+        level[c] = max(level[c], abs(rt[i]))
+    for c in range(n_comp):
+        if not level[c] > 0.0:
+            level[c] = 1.0
     lo = np.inf
     for i in range(n):
-        rt[i] = rt[i] / level
+        rt[i] = rt[i] / level[row_comp[i]]
         lo = min(lo, rt[i])
     AX = np.zeros((cap, n)).T  # column-major n × cap, as the Python engine keeps it
     G = np.zeros((cap, cap))
@@ -287,18 +297,37 @@ def cold(MF, r, dz, steps, pivot_tol, art_rule, tie, tie_abs, big_among_ties, fe
     z = rt.copy()
     wt = np.zeros(n)
     if lo >= -feas_tol:  # (max |r̃| = 1)
-        return SOLVED, 0, xs[:0].copy(), rs[:0].copy(), G[:0, :0].copy(), wt, rt, level
+        return SOLVED, 0, 0, xs[:0].copy(), rs[:0].copy(), G[:0, :0].copy(), wt, rt, level
     art = np.full(n, -1.0)
-    out, k, p, var, is_w = _loop(
-        MF, AX, G, xs, rs, rpos, xpos, xX, z, np.zeros(n, dtype=np.bool_), art, 0, ART, True,
-        True, steps, pivot_tol, art_rule, tie, tie_abs, big_among_ties,
-        np.zeros((0, 2), dtype=np.int64))
-    if out == SOLVED:
-        values(G, AX, rs, rt, p, xX, z)
-        for s in range(p):
-            if xs[s] >= 0:
-                wt[xs[s]] = max(xX[s], 0.0)
-    return out, k, xs[:p].copy(), rs[:p].copy(), G[:p, :p].copy(), wt, rt, level
+    free = np.zeros(n, dtype=np.bool_)
+    trace = np.zeros((0, 2), dtype=np.int64)
+    it, p, var, is_w, first, used = 0, 0, ART, True, True, 0
+    out = CHUNK
+    while it < budget:
+        steps = min(check_every - it % check_every, budget - it)
+        out, k, p, var, is_w = _loop(
+            MF, AX, G, xs, rs, rpos, xpos, xX, z, free, art, p, var, is_w, first, steps,
+            pivot_tol, art_rule, tie, tie_abs, big_among_ties, trace)
+        it += k
+        first = first and k == 0
+        if out == SOLVED:
+            values(G, AX, rs, rt, p, xX, z)
+            for s in range(p):
+                if xs[s] >= 0:
+                    wt[xs[s]] = max(xX[s], 0.0)
+            break
+        if out == RAY or out == NO_CANDIDATE:
+            out = RAY
+            break
+        if it % check_every == 0:
+            if p > 0:
+                v = normals[used:used + p]
+                used += p
+                if drift(G, AX, rs, p, v) > refactor_tol:
+                    out = REFACTOR
+                    break
+            values(G, AX, rs, rt, p, xX, z)
+    return out, it, used, xs[:p].copy(), rs[:p].copy(), G[:p, :p].copy(), wt, rt, level
 
 
 def _row_times_inverse(AX, G, i, p, out):
@@ -526,7 +555,8 @@ def _compile_bound(numba) -> None:
     from .. import certificate
 
     v = types.Array(types.float64, 1, "A", readonly=True)
-    sig = types.float64(v, v, v, v, types.float64, v)
+    i = types.Array(types.int64, 1, "A", readonly=True)
+    sig = types.float64(v, v, v, v, i, i, v, v)
     fn = getattr(certificate.clear_bound, "py_func", certificate.clear_bound)
     certificate.use_compiled(numba.njit(sig, cache=True, nogil=True)(fn))
 
@@ -545,7 +575,10 @@ def _warm(kernel) -> None:
     kernel(MF, AX, G, *idx, np.zeros(cap), z, np.zeros(n, dtype=np.bool_), -np.ones(n), 0,
            ART, True, True, 25, 1e-9, True, 1e-12, 1e-14, 1e-3, np.zeros((0, 2), np.int64))
     values(G, AX, idx[1], np.array([-1.0, -1.0]), 0, np.zeros(cap), z)
-    cold(MF, np.array([-1.0, 1.0]), np.ones(n), 25, 1e-9, True, 1e-12, 1e-14, 1e-3, 1e-10)
+    r = np.array([-1.0, 1.0])
+    r.setflags(write=False)  # as an LCP keeps its data (its units and labels are writable)
+    cold(MF, r, np.ones(n), np.zeros(n, dtype=np.int64), 1, 25, 25, 1e-9, np.zeros(0), 1e-9,
+         True, 1e-12, 1e-14, 1e-3, 1e-10)
 
 
 def helpers():

@@ -22,6 +22,10 @@ class LazyRng:
         self._seed, self._gen, self._state = seed, None, None
 
     def __getattr__(self, name):
+        return getattr(self.generator(), name)
+
+    def generator(self) -> np.random.Generator:
+        """The generator itself (made now if not yet), e.g. for compiled code to draw from."""
         if self._gen is None:
             seed = self._seed
             if isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0:
@@ -35,10 +39,28 @@ class LazyRng:
                 self._gen, self._state = kept
             else:
                 self._gen = np.random.default_rng(seed)
-        return getattr(self._gen, name)
+        return self._gen
 
     def release(self) -> None:
         """Give the generator back (the solve is over)."""
         if self._state is not None:
             _IDLE.__dict__.setdefault("generators", {})[self._seed] = (self._gen, self._state)
             self._gen = self._state = None
+
+
+def seeded_normals(seed, count: int) -> np.ndarray | None:
+    """The first ``count`` (at least) standard normals of ``np.random.default_rng(seed)``,
+    read-only, kept per thread (None for a seed that is not a non-negative integer): what a
+    fresh :class:`LazyRng` of that seed draws, however its draws are split, so compiled code
+    can take its vectors from here instead of from a generator (handing one to it costs
+    20 µs a call)."""
+    if not (isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0):
+        return None
+    kept = _IDLE.__dict__.setdefault("normals", {})
+    have = kept.get(seed)
+    if have is None or have.size < count:
+        size = max(count, 2 * (0 if have is None else have.size), 256)
+        have = np.random.default_rng(seed).standard_normal(size)
+        have.setflags(write=False)
+        kept[seed] = have
+    return have

@@ -53,10 +53,10 @@ one (no factorization). ``extras["crash"]`` says how it went. With
 ``crash_start=False`` the method is Lemke's from ``w = 0``, pivot for pivot. With the
 compiled loop and below n = 600 (no rigid-body unknowns) a cold run on a budget of n + 20
 pivots comes first and the crash only if it fails: there the crash's LUs cost more than the
-pivots they save (the measured ratios are in :mod:`lcpfric.backends._starts`). Up to 40
-unknowns that cold run's first ``check_every`` pivots are made in one compiled call
-(:func:`_quick`), which saves the general path's per-run set-up: the same pivots and answer,
-and where that call does not settle the problem the general path starts over.
+pivots they save (the measured ratios are in :mod:`lcpfric.backends._starts`). That cold
+run is made in one compiled call (:func:`_quick`), which saves the general path's per-run
+set-up: the same pivots and answer, and where that call does not settle the problem the
+general path starts over.
 
 Restarts. Lemke's method can end on a ray although a solution exists unless ``M`` is
 copositive-plus (Cottle, Pang & Stone, Thm 4.4.13), and the ``M`` of (43) is not for μ > 0.
@@ -107,7 +107,7 @@ from ._kernel import SOLVED, compiled
 from ._parts import by_parts
 from ._parts import parts as independent_parts
 from ._pivoting import _BIG_AMONG_TIES, _TIE, _TIE_ABS, _run
-from ._rng import LazyRng
+from ._rng import LazyRng, seeded_normals
 from ._scaling import _Scaled, scaled_matrix
 from ._starts import cold_first, starts
 
@@ -117,10 +117,10 @@ _THREADS_FROM_N = 200  # below this size pinning costs more than it saves
 # a run's end is polished (once more from its basis) unless its point passes the certificate
 # at this fraction of the tolerance: the decision at tol then does not hang on round-off
 _MARGIN = 0.01
-# a cold start up to this size is tried first in one compiled call (:func:`_quick`): its
-# cold runs take at most 0.63 n pivots on the friction problems measured, so within the
-# call's one chunk of ``check_every`` (25) pivots up to here
-_QUICK_UP_TO = 40
+# a cold run longer than one chunk is made in one compiled call (:func:`_quick`) only with
+# more time than this left (the call checks no clock)
+_QUICK_SECONDS = 1.0
+_NO_DRAWS = np.zeros(0)  # the vectors of a run too short to check its drift
 
 
 def solve(
@@ -169,8 +169,8 @@ def solve(
                 blas_threads=blas_threads, mixed=mixed, crash_start=crash_start,
                 ray_restarts=ray_restarts, engine=engine), solve)
     budget = cold_first(lcp, engine, crash_start, basis, d)
-    if budget is not None and scale and n <= _QUICK_UP_TO:
-        done = _quick(lcp, min(budget, cap_iter, check_every), opts, t0)
+    if budget is not None and scale:
+        done = _quick(lcp, budget, opts, seed, t0)
         if done is not None:
             return done
     try:
@@ -184,36 +184,58 @@ def solve(
 
 
 
-def _quick(lcp, steps, opts, t0):
-    """The first chunk of the cold run (:func:`lcpfric.backends._starts.cold_first`) in one
-    compiled call (:func:`lcpfric.backends._kernel.cold`), for a problem small enough that
-    it mostly ends there: the same pivots, point and factor as :func:`_attempts` reaches
-    first, without its per-run set-up (about 100 µs of Python on a problem of 12 unknowns).
-    None when that run does not end on a point that clears the certificate's margin within
-    ``steps`` pivots, when ``M`` has several components (each is normalised on its own) or
-    when the time is up: the general path then starts over (at most ``steps`` pivots lost)."""
-    if lcp.pattern.n_comp != 1 or time.perf_counter() > opts["deadline"]:
+def _quick(lcp, budget, opts, seed, t0):
+    """The cold run that :func:`lcpfric.backends._starts.cold_first` puts first, in one
+    compiled call (:func:`lcpfric.backends._kernel.cold`): the same pivots, drift checks,
+    point and factor as that run in :func:`_attempts`, without the general path's per-run
+    and per-chunk set-up in Python (about 100 µs a solve on a dozen unknowns, 0.1–0.2 of an
+    LU at n = 300). It answers only when the run ends on a point that clears the
+    certificate's margin; otherwise (a ray, the budget spent, a drift that needs a
+    refactorization, a point short of the margin) it returns None and the general path
+    starts over, at the cost of the pivots made here. The drift checks take their vectors
+    from :func:`~lcpfric.backends._rng.seeded_normals`: those the solve's generator, still
+    unused, would draw (an integer ``seed`` only). The call checks no clock: a run of more
+    than one chunk is made here only with more than :data:`_QUICK_SECONDS` left (a cold run
+    of 600 pivots at n = 599 takes about 60 ms)."""
+    now = time.perf_counter()
+    if now > opts["deadline"]:
         return None
+    every = opts["check_every"]
+    budget = min(budget, opts["cap_iter"])
+    draws = budget >= every  # a drift check falls within the budget
+    if draws and opts["deadline"] - now < _QUICK_SECONDS:
+        return None
+    if draws:  # the vectors of the drift checks, as many as they can take (p ≤ pivots, n)
+        normals = seeded_normals(seed, sum(
+            min(c, lcp.n) for c in range(every, budget + 1, every)))
+        if normals is None:
+            return None
+    else:
+        normals = _NO_DRAWS
+    eq = lcp.pattern
     pu, Ms, _ = scaled_matrix(lcp)
-    out, k, xs, rs, Kinv, wt, rt, level = _kernel.cold(
-        Ms, lcp.r, pu.dz, steps, opts["pivot_tol"], bool(opts["art_rule"]), _TIE, _TIE_ABS,
+    out, k, _, xs, rs, Kinv, wt, rt, level = _kernel.cold(
+        Ms, lcp.r, pu.dz, eq.row_comp, eq.n_comp, budget, every, opts["refactor_tol"],
+        normals, opts["pivot_tol"], bool(opts["art_rule"]), _TIE, _TIE_ABS,
         _BIG_AMONG_TIES, opts["tol"])
-    if out != SOLVED:
-        return None
-    dw = pu.dw * level
-    w = dw * wt
-    if not lcp.passes(w, None, _MARGIN * opts["tol"]):
-        return None
-    basis = np.zeros(lcp.n, dtype=bool)
-    basis[xs] = True
-    sc = _Scaled(Ms, rt, dw, pu.dz * level)
-    extras = {"warm_start": False, "reused_factor": False, "restarted_cold": False,
-              "attempts": [dict(start="cold", mixed=False, status=Status.SOLVED.value,
-                                pivots=k)]}
-    return BackendResult(w=w, status=Status.SOLVED, z=None, iterations=k,
-                         solve_time=time.perf_counter() - t0, basis=basis, extras=extras,
-                         message="", factor=LemkeFactor(lcp.M, xs, rs, Kinv, sc, basis,
-                                                        lcp.layout))
+    if out == SOLVED:
+        if eq.n_comp == 1:
+            dw, dz = pu.dw * level[0], pu.dz * level[0]
+        else:
+            dw, dz = pu.dw * level[eq.col_comp], pu.dz * level[eq.row_comp]
+        w = dw * wt
+        if lcp.passes(w, None, _MARGIN * opts["tol"]):
+            basis = np.zeros(lcp.n, dtype=bool)
+            basis[xs] = True
+            extras = {"warm_start": False, "reused_factor": False, "restarted_cold": False,
+                      "attempts": [dict(start="cold", mixed=False,
+                                        status=Status.SOLVED.value, pivots=k)]}
+            factor = LemkeFactor(lcp.M, xs, rs, Kinv, _Scaled(Ms, rt, dw, dz), basis,
+                                 lcp.layout)
+            return BackendResult(w=w, status=Status.SOLVED, z=None, iterations=k,
+                                 solve_time=time.perf_counter() - t0, basis=basis,
+                                 extras=extras, message="", factor=factor)
+    return None
 
 
 def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts, restarts=0,
