@@ -575,9 +575,10 @@ def _warm(kernel) -> None:
     kernel(MF, AX, G, *idx, np.zeros(cap), z, np.zeros(n, dtype=np.bool_), -np.ones(n), 0,
            ART, True, True, 25, 1e-9, True, 1e-12, 1e-14, 1e-3, np.zeros((0, 2), np.int64))
     values(G, AX, idx[1], np.array([-1.0, -1.0]), 0, np.zeros(cap), z)
-    r = np.array([-1.0, 1.0])
-    r.setflags(write=False)  # as an LCP keeps its data (its units and labels are writable)
-    cold(MF, r, np.ones(n), np.zeros(n, dtype=np.int64), 1, 25, 25, 1e-9, np.zeros(0), 1e-9,
+    r, normals = np.array([-1.0, 1.0]), np.zeros(0)
+    for a in (r, normals):  # as an LCP keeps its data and the solve its normals (read-only;
+        a.setflags(write=False)  # the units and component labels are writable)
+    cold(MF, r, np.ones(n), np.zeros(n, dtype=np.int64), 1, 25, 25, 1e-9, normals, 1e-9,
          True, 1e-12, 1e-14, 1e-3, 1e-10)
 
 

@@ -120,7 +120,8 @@ _MARGIN = 0.01
 # a cold run longer than one chunk is made in one compiled call (:func:`_quick`) only with
 # more time than this left (the call checks no clock)
 _QUICK_SECONDS = 1.0
-_NO_DRAWS = np.zeros(0)  # the vectors of a run too short to check its drift
+_NO_DRAWS = np.zeros(0)  # the vectors of a run too short to check its drift (read-only, as
+_NO_DRAWS.setflags(write=False)  # the kept normals are: one compiled variant for both)
 
 
 def solve(
