@@ -301,7 +301,11 @@ def cold(MF, r, dz, row_comp, n_comp, budget, check_every, refactor_tol, normals
     art = np.full(n, -1.0)
     free = np.zeros(n, dtype=np.bool_)
     trace = np.zeros((0, 2), dtype=np.int64)
-    it, p, var, is_w, first, used = 0, 0, ART, True, True, 0
+    # the loop's state from run-time values, not constants: a constant would be typed as a
+    # literal in the call below, which would then compile the loop a second time
+    it = used = p = budget - budget
+    var = p + ART
+    is_w = first = budget >= 0
     out = CHUNK
     while it < budget:
         steps = min(check_every - it % check_every, budget - it)
@@ -321,8 +325,8 @@ def cold(MF, r, dz, row_comp, n_comp, budget, check_every, refactor_tol, normals
             break
         if it % check_every == 0:
             if p > 0:
-                v = normals[used:used + p]
-                used += p
+                v = normals[used:used + p].copy()  # (writable, as the Python loop's draw:
+                used += p  # one compiled variant of drift for both)
                 if drift(G, AX, rs, p, v) > refactor_tol:
                     out = REFACTOR
                     break
@@ -488,7 +492,7 @@ _COMPILED = None
 #: seconds of pivoting in the numpy loop, in this process, by solves with engine="auto"
 _NUMPY_SECONDS = [0.0]
 #: engine="auto" loads the compiled loop once the numpy loop has pivoted this long (loading
-#: numba costs 1–1.5 s a process: a process that pivots less, such as one Example 1
+#: numba costs 0.5–0.8 s a process: a process that pivots less, such as one Example 1
 #: history, would lose; one that pivots more gains several times over)
 LOAD_AFTER = 1.0
 

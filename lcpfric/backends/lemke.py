@@ -69,11 +69,12 @@ _pivoting`) or compiled by numba (``pip install 'lcpfric[fast]'``;
 the compiled loop once it is loaded, and loads it (numba installed) once the numpy loop has
 spent 1 s pivoting in the process. Both take the same pivots (``tests/test_kernel.py``
 compares them with each other and with a textbook tableau), so which one ran changes no
-answer. The compiled loop saves the interpreter's 50–90 µs per pivot (the loop itself then
-takes about 4 µs per pivot at n = 60 and 12 µs at n = 300); at first use it costs a one-off
-compilation of about 6–8 s, cached on disk, and then 1–1.5 s per process to import numba
-and load it (a fresh interpreter that loads it, against one that imports lcpfric only):
-a process that pivots less than a second, such as one Example 1 history, never pays it.
+answer. The compiled loop saves the interpreter's 50–90 µs per pivot (a whole cold run in
+it then takes about 1 µs per pivot at n = 60 and 9 µs at n = 300, on average over the run);
+at first use it costs a one-off compilation of about 10 s, cached on disk, and then
+0.5–0.8 s per process to import numba and load it (measured in a fresh interpreter that
+has imported lcpfric): a process that pivots less than a second, such as one Example 1
+history, never pays it.
 
 Native options: ``covering`` (``d``, in the units of the LCP as given; default: ones in the
 scaled units; given, no restarts), ``ray_restarts`` (2), ``check_every`` (25), ``refactor_tol``
