@@ -168,6 +168,23 @@ def _points(lcp, rng):
             np.abs(w + size * rng.standard_normal(w.size)), np.zeros(w.size)]
 
 
+def _decides_as_numpy(monkeypatch, lcp, w, tols):
+    """``lcp.passes(w)`` with the compiled clear pass, without it and by the full residuals
+    agree at each of ``tols`` and just below and above the point's own measure (each on a
+    fresh copy of the LCP: nothing remembered); returns the residuals."""
+    exact = lcp.residuals(w)
+    compiled = certificate._COMPILED_BOUND[0]
+    for tol in (*tols, exact.relative * (1 - 1e-3), exact.relative * (1 + 1e-3)):
+        if not tol > 0:
+            continue
+        with_it = lcp.with_rhs(lcp.r).passes(w, None, tol)
+        monkeypatch.setattr(certificate, "_COMPILED_BOUND", [None])
+        without = lcp.with_rhs(lcp.r).passes(w, None, tol)
+        monkeypatch.setattr(certificate, "_COMPILED_BOUND", [compiled])
+        assert with_it == without == exact.passes(tol), tol
+    return exact
+
+
 @pytest.mark.parametrize("seed", range(12))
 def test_the_compiled_clear_pass_decides_as_numpy(monkeypatch, seed):
     rng = np.random.default_rng(seed)
@@ -179,16 +196,7 @@ def test_the_compiled_clear_pass_decides_as_numpy(monkeypatch, seed):
     for s in (1e-8, 1.0, 1e8):
         lcp = LCP(s * base.M, s * base.r, layout=base.layout)
         for w in _points(lcp, rng):
-            exact = lcp.residuals(w)
-            for tol in (1e-16, 1e-12, 1e-10, 1e-6, 1e-2, exact.relative * (1 - 1e-3),
-                        exact.relative * (1 + 1e-3)):
-                if not tol > 0:
-                    continue
-                with_it = lcp.with_rhs(lcp.r).passes(w, None, tol)
-                monkeypatch.setattr(certificate, "_COMPILED_BOUND", [None])
-                without = lcp.with_rhs(lcp.r).passes(w, None, tol)
-                monkeypatch.setattr(certificate, "_COMPILED_BOUND", [compiled])
-                assert with_it == without == exact.passes(tol), (s, tol)
+            exact = _decides_as_numpy(monkeypatch, lcp, w, (1e-16, 1e-12, 1e-10, 1e-6, 1e-2))
             # the bound bounds the certificate's measure (it is the clear pass's, which
             # takes a smaller row scale and leaves out the effect of w)
             zc = lcp.M @ w + lcp.r
@@ -228,17 +236,8 @@ def test_the_compiled_clear_pass_decides_as_numpy_on_several_components(monkeypa
     for a, b in zip(at[:-1], at[1:], strict=True):
         M[a:b, a:b] = _random_pd(rng, b - a)
     r = rng.standard_normal(n) * 10.0 ** rng.uniform(-8, 8, n).round()
-    compiled = certificate._COMPILED_BOUND[0]
     for s in (1e-8, 1.0, 1e8):
         lcp = LCP(s * M, s * r)
         assert lcp.units.n_comp >= 3
         for w in _points(lcp, rng):
-            exact = lcp.residuals(w)
-            for tol in (1e-12, 1e-6, exact.relative * (1 - 1e-3), exact.relative * (1 + 1e-3)):
-                if not tol > 0:
-                    continue
-                with_it = lcp.with_rhs(lcp.r).passes(w, None, tol)
-                monkeypatch.setattr(certificate, "_COMPILED_BOUND", [None])
-                without = lcp.with_rhs(lcp.r).passes(w, None, tol)
-                monkeypatch.setattr(certificate, "_COMPILED_BOUND", [compiled])
-                assert with_it == without == exact.passes(tol), (s, tol)
+            _decides_as_numpy(monkeypatch, lcp, w, (1e-12, 1e-6))
