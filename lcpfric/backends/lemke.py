@@ -190,8 +190,9 @@ def _quick(lcp, budget, opts, seed, t0):
     """The cold run that :func:`lcpfric.backends._starts.cold_first` puts first, in one
     compiled call (:func:`lcpfric.backends._kernel.cold`): the same pivots, drift checks,
     point and factor as that run in :func:`_attempts`, without the general path's per-run
-    and per-chunk set-up in Python (about 100 µs a solve on a dozen unknowns, 0.1–0.2 of an
-    LU at n = 300). It answers only when the run ends on a point that clears the
+    and per-chunk set-up in Python (with the compiled certificate, a solve of a dozen
+    unknowns went from about 165 µs to 55, ``studies/bench_tiny.py``). It answers only
+    when the run ends on a point that clears the
     certificate's margin; otherwise (a ray, the budget spent, a drift that needs a
     refactorization, a point short of the margin) it returns None and the general path
     starts over, at the cost of the pivots made here. The drift checks take their vectors
