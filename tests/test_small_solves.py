@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from adversarial import GENERATORS, base_cases
 
 from lcpfric import LCP, Status, certificate, solve
 from lcpfric.backends import _kernel, lemke
@@ -157,6 +158,25 @@ def test_what_it_cannot_settle_goes_the_general_way(monkeypatch):
         assert a.iterations == b.iterations
         assert a.extras["attempts"] == b.extras["attempts"]
     assert _satisfies(long, np.asarray(quick[2].w), 1e-10)
+
+
+@pytest.mark.parametrize("group", sorted(GENERATORS))
+def test_the_adversarial_cases_end_alike_either_way(monkeypatch, group):
+    # ties, degenerate and enumerated LCPs, rays, traps, Murty's, the Siconos ones: each
+    # with its own options, by the one-call path where it applies and by the general path
+    cases = [c for c in base_cases(group) if c.M0.shape[0] < 600]
+    calls = _Calls(monkeypatch)
+    quick = [solve(c.lcp(), **c.options) for c in cases]
+    taken = calls.count
+    _general(monkeypatch)
+    general = [solve(c.lcp(), **c.options) for c in cases]
+    assert calls.count == taken
+    for c, a, b in zip(cases, quick, general, strict=True):
+        assert a.status is b.status and a.found == b.found, c.name
+        assert np.array_equal(a.w, b.w) and a.iterations == b.iterations, c.name
+        assert a.extras["attempts"] == b.extras["attempts"], c.name
+    if group in ("enum", "degenerate", "ray", "trap", "murty"):
+        assert taken > 0  # (plain LCPs: the one-call path serves these groups)
 
 
 def _points(lcp, rng):
