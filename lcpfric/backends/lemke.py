@@ -208,9 +208,8 @@ def _quick(lcp, budget, opts, seed, t0):
     draws = budget >= every  # a drift check falls within the budget
     if draws and opts["deadline"] - now < _QUICK_SECONDS:
         return None
-    if draws:  # the vectors of the drift checks, as many as they can take (p ≤ pivots, n)
-        normals = seeded_normals(seed, sum(
-            min(c, lcp.n) for c in range(every, budget + 1, every)))
+    if draws:  # the vectors of the drift checks: at most n each, one per check
+        normals = seeded_normals(seed, lcp.n * (budget // every))
         if normals is None:
             return None
     else:
