@@ -17,20 +17,12 @@ reported, and the ratio of this checkout to the baseline.
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import platform
 import statistics
-import subprocess
-import sys
-import tarfile
 import tempfile
-from io import BytesIO
 from pathlib import Path
 
-from benchtools import out_option, report
-
-ROOT = Path(__file__).resolve().parents[1]
+from benchtools import ROOT, checkout, out_option, report, run_probe
 
 # one measurement, in a fresh interpreter whose path starts with the code to measure
 PROBE = r"""
@@ -38,7 +30,7 @@ import json, sys, time
 from lcpfric.threads import blas_limit
 import lcpfric.fem.model as model
 from lcpfric.scenes.layer import layer, run
-refine = int(sys.argv[1])
+refine = int(sys.argv[2])
 parts = {}
 condense = model.condense
 def timed(*a, **k):
@@ -68,28 +60,15 @@ with blas_limit(1):
         res = run(scene)
         c2 = time.process_time()
 import lcpfric
-assert lcpfric.__file__.startswith(sys.argv[2]), (lcpfric.__file__, sys.argv[2])
+assert lcpfric.__file__.startswith(sys.argv[1]), (lcpfric.__file__, sys.argv[1])
 print(json.dumps(dict(k=scene.problem.k, n=scene.problem.lcp().n, build=c1 - c0,
                       condensation=parts.get("condensation", 0.0), history=c2 - c1,
                       steps=len(res.path.steps))))
 """
 
 
-def checkout(rev: str, into: Path) -> Path:
-    """``git archive rev`` of this repository unpacked into ``into``."""
-    data = subprocess.run(["git", "-C", str(ROOT), "archive", rev], check=True,
-                          capture_output=True).stdout
-    with tarfile.open(fileobj=BytesIO(data)) as tar:
-        tar.extractall(into, filter="data")
-    return into
-
-
 def probe(code_dir: Path, refine: int) -> dict:
-    # run in code_dir: ``python -c`` puts the working directory first on the path
-    out = subprocess.run([sys.executable, "-c", PROBE, str(refine), str(code_dir)], check=True,
-                         capture_output=True, text=True, cwd=str(code_dir),
-                         env={**os.environ, "PYTHONPATH": str(code_dir)})
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    return run_probe(PROBE, code_dir, str(refine))
 
 
 def median_of(runs: list[dict]) -> dict:

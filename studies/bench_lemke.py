@@ -1,8 +1,12 @@
 """Lemke's cost as a ratio to one dense LU of the same M, on friction LCPs of eq. (43).
 
-Run: ``python studies/bench_lemke.py [--repeat 5] [--sizes 100 400] [--out DIR]``: prints
-the table; with ``--out`` also writes ``DIR/bench_lemke.md`` (the committed one is in
-``studies/results``).
+Run: ``python studies/bench_lemke.py [--repeat 5] [--sizes 100 400] [--baseline REV]
+[--rounds 3] [--out DIR]``: prints the table; with ``--out`` also writes
+``DIR/bench_lemke.md`` (the committed one is in ``studies/results``). With ``--baseline
+REV`` the default solve of every problem is also timed, against one LU, in fresh
+interpreters on this checkout and on ``git archive REV`` in turn (``--rounds`` of each), and
+a second table gives the two ratios side by side: before and after a change, in the same
+run.
 
 Problems: a rigid parabolic punch pressed into an elastic half-plane (plane strain, closed-
 form surface compliances integrated over each node's strip: Johnson, *Contact Mechanics*,
@@ -20,12 +24,14 @@ from __future__ import annotations
 
 import argparse
 import platform
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import scipy
 import scipy.linalg as sla
-from benchtools import load_compiled_loop, out_option, report
+from benchtools import checkout, load_compiled_loop, out_option, report, run_probe
 
 from lcpfric import ContactProblem, solve
 from lcpfric.threads import blas_limit
@@ -85,6 +91,67 @@ def punch_problem(k: int, mu: float = 0.3, nu: float = 0.3, E: float = 1.0) -> C
                           F_t=-shift * np.ones(k), name=f"punch k={k}")
 
 
+def problem(name: str):
+    """The LCP of one problem of the table by its name: ``"punch k=K"`` or a Siconos fc2d
+    file's stem."""
+    if name.startswith("punch k="):
+        return punch_problem(int(name.split("=")[1])).lcp()
+    from lcpfric.io import data_dir, read_siconos
+
+    return read_siconos(data_dir() / "fc2d" / f"{name}.dat").lcp()
+
+
+# the default solve against one LU of the same M, in a fresh interpreter on the library in
+# argv[1] (this script's directory argv[2] gives the problems): medians of argv[3] rounds
+PROBE = r"""
+import json, sys, time
+code, studies, repeat, names = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4:]
+sys.path.insert(1, studies)
+import numpy as np
+import scipy.linalg as sla
+import lcpfric
+assert lcpfric.__file__.startswith(code), (lcpfric.__file__, code)
+from bench_lemke import problem
+from benchtools import load_compiled_loop
+from lcpfric.threads import blas_limit
+load_compiled_loop()
+out = {}
+with blas_limit(1):
+    for name in names:
+        lcp = problem(name)
+        lcpfric.solve(lcp)
+        ratios = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            sla.lu_factor(lcp.M, check_finite=False)
+            lu = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            lcpfric.solve(lcp)
+            ratios.append((time.perf_counter() - t0) / lu)
+        out[name] = float(np.median(ratios))
+print(json.dumps(out))
+"""
+
+
+def before_after(names, rev: str, repeat: int, rounds: int) -> list[str]:
+    """The second table: each problem's default solve / LU on this checkout and at ``rev``,
+    fresh interpreters in turn, the median over ``rounds`` of each one's median."""
+    here, there = {n: [] for n in names}, {n: [] for n in names}
+    studies = str(Path(__file__).resolve().parent)
+    with tempfile.TemporaryDirectory() as tmp:
+        base = checkout(rev, Path(tmp))
+        for _ in range(rounds):
+            for got, code in ((here, Path(studies).parent), (there, base)):
+                for n, v in run_probe(PROBE, code, studies, str(repeat), *names).items():
+                    got[n].append(v)
+    lines = [f"| problem | default / LU, this checkout | default / LU at {rev} | "
+             "this / that |", "|---|---|---|---|"]
+    for n in names:
+        a, b = float(np.median(here[n])), float(np.median(there[n]))
+        lines.append(f"| {n} | {a:.2f} | {b:.2f} | {a / b:.2f} |")
+    return lines
+
+
 def _median_time(fn, repeat):
     ts = []
     for _ in range(repeat):
@@ -128,6 +195,10 @@ def main(argv=None):
     ap.add_argument("--sizes", type=int, nargs="*", default=[20, 50, 100, 200, 400, 800],
                     help="numbers of contact nodes k of the punch problems (n = 3k)")
     ap.add_argument("--no-siconos", action="store_true")
+    ap.add_argument("--baseline", default=None,
+                    help="a revision whose default solves are timed too, in turn with these")
+    ap.add_argument("--rounds", type=int, default=3,
+                    help="fresh interpreters of each revision with --baseline")
     out_option(ap)
     args = ap.parse_args(argv)
     engine = load_compiled_loop()
@@ -168,6 +239,14 @@ def main(argv=None):
         "every pivot is taken. Siconos / LU is the ratio of Siconos' C lexicographic Lemke on "
         "the same kind of problem, measured side by side on another machine (not re-measured "
         "here).\n\n" + table + "\n\n" + "\n".join(goal_lines(rows)) + "\n")
+    if args.baseline:
+        text += (
+            f"\n## Before and after: this checkout and {args.baseline}, in the same run\n\n"
+            f"The default solve against one LU, each in fresh interpreters (the compiled loop "
+            f"loaded up front), {args.rounds} of each revision in turn, each the median of "
+            f"{args.repeat} solves; the table gives the median over them.\n\n"
+            + "\n".join(before_after([r["problem"] for r in rows], args.baseline,
+                                      args.repeat, args.rounds)) + "\n")
     report(text, args.out, "bench_lemke.md")
     return rows
 

@@ -5,9 +5,16 @@ one runs as ``python studies/NAME.py``)."""
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import subprocess
+import sys
+import tarfile
 import time
+from io import BytesIO
 from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
 
 #: The baseline the command-line benchmarks are measured beyond: Python, numpy and scipy.
 BASELINE = "import numpy, scipy.sparse, scipy.linalg, scipy.sparse.linalg"
@@ -59,3 +66,22 @@ def load_compiled_loop() -> str:
 
     return f"numba {numba.__version__}, the compiled loop loaded up front"
 
+
+
+def checkout(rev: str, into: Path) -> Path:
+    """``git archive rev`` of this repository unpacked into ``into``."""
+    data = subprocess.run(["git", "-C", str(ROOT), "archive", rev], check=True,
+                          capture_output=True).stdout
+    with tarfile.open(fileobj=BytesIO(data)) as tar:
+        tar.extractall(into, filter="data")
+    return into
+
+
+def run_probe(code: str, code_dir: Path, *args: str) -> dict:
+    """Run the script ``code`` in a fresh interpreter on the library in ``code_dir`` (first
+    on the path, and the working directory: ``python -c`` puts that first too) with
+    ``code_dir`` and ``args`` as its arguments; returns the JSON of its last line."""
+    out = subprocess.run([sys.executable, "-c", code, str(code_dir), *args], check=True,
+                         capture_output=True, text=True, cwd=str(code_dir),
+                         env={**os.environ, "PYTHONPATH": str(code_dir)})
+    return json.loads(out.stdout.strip().splitlines()[-1])
