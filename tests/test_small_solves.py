@@ -29,15 +29,18 @@ def _general(monkeypatch):
 
 
 class _Calls:
-    """Counts the calls of ``_kernel.cold`` and whether each one's run was used."""
+    """Counts the calls of a function (``_kernel.cold`` by default) and those that answered
+    (did not return None)."""
 
-    def __init__(self, monkeypatch):
-        self.inner, self.count = _kernel.cold, 0
-        monkeypatch.setattr(_kernel, "cold", self)
+    def __init__(self, monkeypatch, name="cold", module=_kernel):
+        self.inner, self.count, self.answered = getattr(module, name), 0, 0
+        monkeypatch.setattr(module, name, self)
 
     def __call__(self, *args):
         self.count += 1
-        return self.inner(*args)
+        out = self.inner(*args)
+        self.answered += out is not None
+        return out
 
 
 def _random_pd(rng, n):
@@ -177,6 +180,33 @@ def test_the_adversarial_cases_end_alike_either_way(monkeypatch, group):
         assert a.extras["attempts"] == b.extras["attempts"], c.name
     if group in ("enum", "degenerate", "ray", "trap", "murty"):
         assert taken > 0  # (plain LCPs: the one-call path serves these groups)
+
+
+@pytest.mark.parametrize("scale", [1e-8, 1.0, 1e8])
+def test_a_warm_start_with_no_pivot_is_the_general_paths(monkeypatch, scale):
+    # from each first answer: the same data (its basis is the answer), the data times 1.7
+    # (the same basis, scaled values), and data the basis does not solve (it pivots)
+    rng = np.random.default_rng(3)
+    lcps = [_scaled(p, scale) for p in _problems()]
+    firsts = [solve(p) for p in lcps]
+    cases = []
+    for p, first in zip(lcps, firsts, strict=True):
+        other = p.r + np.abs(p.r).max() * rng.standard_normal(p.n)
+        cases += [(p.with_rhs(p.r), first), (p.with_rhs(1.7 * p.r), first),
+                  (p.with_rhs(other), first)]
+    at_once = _Calls(monkeypatch, "_at_once", lemke)
+    fast = [solve(q, warm_start=f) for q, f in cases]
+    answered = at_once.answered
+    monkeypatch.setattr(lemke, "_at_once", lambda *args: None)
+    slow = [solve(q, warm_start=f) for q, f in cases]
+    assert answered >= 2 * len(lcps)  # the first two of each
+    for (q, _), a, b in zip(cases, fast, slow, strict=True):
+        assert a.status is b.status and np.array_equal(a.w, b.w), q.name
+        assert a.iterations == b.iterations and a.extras == {**b.extras,
+                                                             "wall_time": a.extras["wall_time"]}
+        if a.found:
+            assert a.iterations > 0 or np.array_equal(a.factor.Kinv, b.factor.Kinv)
+            assert _satisfies(q, np.asarray(a.w), 1e-10), q.name
 
 
 def _points(lcp, rng):

@@ -26,6 +26,34 @@ _TIE_ABS = 1e-14
 _BIG_AMONG_TIES = 1e-3  # tied rows whose pivot is below this fraction of the largest drop out
 
 
+def basic_values(apply, AX: np.ndarray, rs: np.ndarray, r: np.ndarray):
+    """``(x_X, z)`` of a basis with basic columns ``AX`` (all rows) and rows ``rs``:
+    ``x_X = K⁻¹ r_R`` (``apply(v) = K⁻¹ v``), refined while the residual halves (at most 3
+    steps: ``K⁻¹`` may carry drift), and ``z = r − A_X x_X`` (meaningful where ``z`` is
+    basic). ``K x = (A_X x)[R]``: one product with the basic columns gives ``K x`` and ``z``,
+    no copy of ``K``."""
+    rR = r[rs]
+    xX = apply(rR)
+    y = AX @ xX
+    res = rR - y[rs]
+    size = np.abs(res).max()
+    for _ in range(3):
+        step = apply(res)
+        xX += step
+        y = AX @ xX
+        res = rR - y[rs]
+        new = np.abs(res).max()
+        if not new < 0.5 * size:
+            break
+        size = new
+    return xX, r - y
+
+
+def drift_of(apply, AX: np.ndarray, rs: np.ndarray, v: np.ndarray) -> float:
+    """``max |K⁻¹ K v − v|`` with ``K = AX[rs]`` and ``apply(y) = K⁻¹ y``."""
+    return float(np.max(np.abs(apply((AX @ v)[rs]) - v)))
+
+
 class _Basis:
     """Mutable state of one Lemke run (see the module docstring for the notation)."""
 
@@ -67,29 +95,11 @@ class _Basis:
     def recompute_values(self, apply=None) -> None:
         """The basic values from ``K⁻¹`` (or from ``apply(v) = K⁻¹ v``), with iterative
         refinement."""
-        p, rs = self.p, self.rs[: self.p]
+        p = self.p
         if p:
-            if apply is None:
-                apply = self.Kinv.__matmul__
-            rR = self.r[rs]
-            AX = self.AX[:, :p]
-            xX = apply(rR)
-            # iterative refinement while it helps (at most 3 steps: K⁻¹ may carry drift);
-            # K x = (C_X x)[R]: one product with the basic columns gives K x and z, no copy
-            y = AX @ xX
-            res = rR - y[rs]
-            size = np.abs(res).max()
-            for _ in range(3):
-                step = apply(res)
-                xX += step
-                y = AX @ xX
-                res = rR - y[rs]
-                new = np.abs(res).max()
-                if not new < 0.5 * size:
-                    break
-                size = new
+            xX, self.z = basic_values(self.Kinv.__matmul__ if apply is None else apply,
+                                      self.AX[:, :p], self.rs[:p], self.r)
             self.xX[:p] = xX
-            self.z = self.r - y
         else:
             self.z = self.r.copy()
 
@@ -99,9 +109,8 @@ class _Basis:
         p = self.p
         if not p:
             return 0.0
-        v = rng.standard_normal(p)
-        y = (self.AX[:, :p] @ v)[self.rs[:p]]
-        return float(np.max(np.abs((self.Kinv @ y if apply is None else apply(y)) - v)))
+        return drift_of(self.Kinv.__matmul__ if apply is None else apply, self.AX[:, :p],
+                        self.rs[:p], rng.standard_normal(p))
 
     def column(self, var: int, is_w: bool) -> np.ndarray:
         """Column of C for variable ``var`` (``w_var``, ``z_var`` or the artificial)."""

@@ -45,11 +45,8 @@ def starts(lcp: LCP, basis, factor, scale: bool, mixed: bool, use_crash: bool, e
     if cold_first is not None:
         yield "cold", pivot_systems(lcp, scale, mixed)[0], None, None, cold_first, None
     if factor is not None and factor.scaled is not None:
-        fs = factor.scaled
-        keep = fs.keep if fs.keep is not None else slice(None)
-        yield "factor", normalized(
-            _Scaled(fs.M, lcp.r[keep] / fs.dz, fs.dw, fs.dz, fs.keep, fs.free), lcp
-        ), reduce_basis(basis, fs, blocks), factor, None, None
+        yield "factor", factor_system(lcp, factor), reduce_basis(basis, factor.scaled,
+                                                                 blocks), factor, None, None
     full, system = pivot_systems(lcp, scale, mixed)
     starts = [("basis", reduce_basis(basis, system, blocks), None, None)]
     if basis is None and use_crash:
@@ -73,6 +70,15 @@ def starts(lcp: LCP, basis, factor, scale: bool, mixed: bool, use_crash: bool, e
     yield "cold", full, None, None, None, None
     for j in range(restarts):  # a ray proves nothing unless M is copositive-plus: other paths
         yield f"cold, covering {j + 2}", full, None, None, None, rng.uniform(1.0, 4.0, n)
+
+
+def factor_system(lcp: LCP, factor) -> _Scaled:
+    """The system a warm start from ``factor`` (a :class:`~lcpfric.backends._factor.
+    LemkeFactor`) pivots on: the factor's scaled matrix with ``lcp``'s right-hand side,
+    normalised (:func:`lcpfric.backends._scaling.normalized`)."""
+    fs = factor.scaled
+    keep = fs.keep if fs.keep is not None else slice(None)
+    return normalized(_Scaled(fs.M, lcp.r[keep] / fs.dz, fs.dw, fs.dz, fs.keep, fs.free), lcp)
 
 
 def reduce_basis(basis, sc: _Scaled, blocks):

@@ -107,10 +107,10 @@ from ._factor import LemkeFactor, warm_basis
 from ._kernel import SOLVED, compiled
 from ._parts import by_parts
 from ._parts import parts as independent_parts
-from ._pivoting import _BIG_AMONG_TIES, _TIE, _TIE_ABS, _run
+from ._pivoting import _BIG_AMONG_TIES, _TIE, _TIE_ABS, _run, basic_values, drift_of
 from ._rng import LazyRng, seeded_normals
 from ._scaling import _Scaled, scaled_matrix
-from ._starts import cold_first, starts
+from ._starts import cold_first, factor_system, starts
 
 __all__ = ["solve", "LemkeFactor"]
 
@@ -157,6 +157,10 @@ def solve(
     if engine == "numba" and compiled() is None:
         check("numba", "fast", "the compiled pivoting loop (engine='numba')")
     basis, factor = warm_basis(lcp, warm_start)
+    if factor is not None and d is None:
+        done = _at_once(lcp, basis, factor, tol, seed, t0, blas_threads)
+        if done is not None:
+            return done
     rng = LazyRng(seed)
     opts = dict(cap_iter=cap_iter, check_every=check_every, refactor_tol=refactor_tol,
                 pivot_tol=pivot_tol, rng=rng, tol=tol, art_rule=artificial_leaves_on_tie,
@@ -238,6 +242,56 @@ def _quick(lcp, budget, opts, seed, t0):
                                  solve_time=time.perf_counter() - t0, basis=basis,
                                  extras=extras, message="", factor=factor)
     return None
+
+
+def _at_once(lcp, basis, factor, tol, seed, t0, threads):
+    """A warm start from a :class:`LemkeFactor` whose basis is the answer for ``lcp``'s
+    right-hand side, with no pivot: the first start of :func:`_attempts` (``"factor"``,
+    :func:`lcpfric.backends._pivoting._start_from`), its values, drift check (on the
+    normals the solve's generator, still unused, would draw:
+    :func:`~lcpfric.backends._rng.seeded_normals`), feasibility and margin, and the same
+    point and factor, without setting up a pivoting run (at n = 60, the general path's
+    warm re-solve with no pivot cost more than its cold solve). None, and the general path
+    takes over from the start, where that start would pivot, refactor or fail the margin,
+    and for the factor of a mixed LCP or of a crash start (its LU only)."""
+    fs = factor.scaled
+    if fs is None or fs.keep is not None or factor.pending:
+        return None
+    xs, rs = factor.xs, factor.rs
+    idx = np.flatnonzero(basis)
+    p = idx.size
+    normals = seeded_normals(seed, p)
+    if (normals is None or not p or not np.array_equal(np.sort(xs), idx)
+            or not np.array_equal(np.sort(rs), idx)):
+        return None
+    sc = factor_system(lcp, factor)
+    n = sc.n
+    with blas_limit(threads if n >= _THREADS_FROM_N else None):
+        AX = np.empty((n, p), order="F")  # as the pivoting keeps the basic columns
+        AX[:] = -sc.M[:, xs]
+        Kinv = np.array(factor.Kinv, dtype=float)
+        xX, z = basic_values(Kinv.__matmul__, AX, rs, sc.r)
+        if not drift_of(Kinv.__matmul__, AX, rs, normals[:p]) < 1e-8:
+            return None
+        feas = tol * max(1.0, float(np.max(np.abs(sc.r))))
+        zfree = np.ones(n, dtype=bool)
+        zfree[rs] = False
+        if not (xX.min() >= -feas and z[zfree].min(initial=np.inf) >= -feas):
+            return None
+        w = np.zeros(n)
+        w[xs] = xX
+        w = np.maximum(sc.dw * w, 0.0)
+        if not lcp.passes(w, None, _MARGIN * tol):
+            return None
+    b = np.zeros(n, dtype=bool)
+    b[xs] = True
+    extras = {"warm_start": True, "reused_factor": True, "restarted_cold": False,
+              "attempts": [dict(start="factor", mixed=False, status=Status.SOLVED.value,
+                                pivots=0)]}
+    return BackendResult(w=w, status=Status.SOLVED, z=None, iterations=0,
+                         solve_time=time.perf_counter() - t0, basis=b, extras=extras,
+                         message="", factor=LemkeFactor(lcp.M, xs.copy(), rs.copy(), Kinv, sc,
+                                                        b, lcp.layout))
 
 
 def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts, restarts=0,
