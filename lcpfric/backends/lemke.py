@@ -43,7 +43,8 @@ Warm start. From a complementary basis (booleans, True where ``w_i`` is basic) o
 :class:`~lcpfric.Solution`: if its basic values are non-negative it is the answer (no
 pivot); otherwise Lemke starts from it with covering vector ``d = C·1``. A ``Solution`` from
 this backend carries ``K⁻¹`` of its final basis in ``Solution.factor``; for an LCP with the
-same ``M`` the warm start costs O(p²) and a few pivots, no factorization.
+same ``M`` the warm start costs O(p²) and a few pivots, no factorization; where its basis
+is the answer (no pivot), that is found without setting up a pivoting run (:func:`_at_once`).
 
 Crash start (``crash_start=True``). Without a warm start, a few block principal pivots
 (:mod:`lcpfric.backends._crash`: an LU of the basic block each while bases change much, then
