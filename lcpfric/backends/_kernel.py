@@ -267,11 +267,10 @@ def cold(MF, r, dz, row_comp, n_comp, budget, check_every, refactor_tol, normals
     (REFACTOR). A start with ``r̃ ≥ −feas_tol`` is the answer with no pivot
     (:func:`lcpfric.backends._pivoting.feasible`).
 
-    Returns ``(outcome, pivots, normals used, xs, rs, K⁻¹, w̃, r̃, level)``: SOLVED, RAY (also
-    for the artificial's step finding no row), CHUNK (the budget spent) or REFACTOR; the X
-    slots' variables, the R slots' rows, and on SOLVED the basic values recomputed from
-    ``K⁻¹`` (:func:`values`) in ``w̃ ≥ 0``; ``level`` the largest ``|r / d_z|`` per
-    component."""
+    Returns ``(outcome, pivots, xs, rs, K⁻¹, w̃, r̃, level)``: SOLVED, RAY (also for the
+    artificial's step finding no row), CHUNK (the budget spent) or REFACTOR; the X slots'
+    variables, the R slots' rows, and on SOLVED the basic values recomputed from ``K⁻¹``
+    (:func:`values`) in ``w̃ ≥ 0``; ``level`` the largest ``|r / d_z|`` per component."""
     n = r.shape[0]
     cap = n + 1
     rt = np.empty(n)
@@ -297,7 +296,7 @@ def cold(MF, r, dz, row_comp, n_comp, budget, check_every, refactor_tol, normals
     z = rt.copy()
     wt = np.zeros(n)
     if lo >= -feas_tol:  # (max |r̃| = 1)
-        return SOLVED, 0, 0, xs[:0].copy(), rs[:0].copy(), G[:0, :0].copy(), wt, rt, level
+        return SOLVED, 0, xs[:0].copy(), rs[:0].copy(), G[:0, :0].copy(), wt, rt, level
     art = np.full(n, -1.0)
     free = np.zeros(n, dtype=np.bool_)
     trace = np.zeros((0, 2), dtype=np.int64)
@@ -331,7 +330,7 @@ def cold(MF, r, dz, row_comp, n_comp, budget, check_every, refactor_tol, normals
                     out = REFACTOR
                     break
             values(G, AX, rs, rt, p, xX, z)
-    return out, it, used, xs[:p].copy(), rs[:p].copy(), G[:p, :p].copy(), wt, rt, level
+    return out, it, xs[:p].copy(), rs[:p].copy(), G[:p, :p].copy(), wt, rt, level
 
 
 def _row_times_inverse(AX, G, i, p, out):

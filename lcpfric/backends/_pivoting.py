@@ -397,7 +397,10 @@ def _run(lcp, *, cap_iter, d, check_every, refactor_tol, pivot_tol, basis, facto
         B.art_col = -(ones_Y + B.AX[:, :p] @ np.ones(p))
     var, is_w, first = B.ART, True, True
     kernel = auto() if engine == "auto" else None
-    if engine == "numpy" or (engine == "auto" and kernel is None):
+    # a 1 × 1 LCP pivots in numpy: its arrays are C- and F-contiguous at once, which numba
+    # types apart from the warm-up's, and it would compile the loop anew (seconds, once)
+    if engine == "numpy" or (engine == "auto" and kernel is None) or (
+            n == 1 and engine != "plain"):
         t = time.perf_counter()
         out = _loop_numpy(B, var, is_w, first, cap_iter, check_every, refactor_tol, pivot_tol,
                           rng, art_rule, deadline, trace)
@@ -464,7 +467,10 @@ def _loop_kernel(B, var, is_w, first, cap_iter, check_every, refactor_tol, pivot
     G = np.zeros((cap, cap))
     G[: B.p, : B.p] = B.Kinv
     drift, values = helpers()
-    free = np.ascontiguousarray(B.free, dtype=np.bool_)
+    # copies of the read-only free flags and right-hand side of a system (numba types a
+    # read-only array apart from a writable one: they would compile the loop anew)
+    free = np.array(B.free, dtype=np.bool_)
+    r = np.array(B.r, dtype=float)
     art = np.ascontiguousarray(B.art_col, dtype=float)
     none = np.zeros((0, 2), dtype=np.int64)
     it = 0
@@ -472,7 +478,7 @@ def _loop_kernel(B, var, is_w, first, cap_iter, check_every, refactor_tol, pivot
     status, msg = Status.ITERATION_LIMIT, ""
     while it < cap_iter:
         if clock() > deadline:
-            values(G, B.AX, B.rs, B.r, B.p, B.xX, B.z)
+            values(G, B.AX, B.rs, r, B.p, B.xX, B.z)
             status, msg = Status.TIME_LIMIT, f"time limit reached after {it} pivots"
             break
         steps = min(check_every - it % check_every, cap_iter - it)
@@ -487,7 +493,7 @@ def _loop_kernel(B, var, is_w, first, cap_iter, check_every, refactor_tol, pivot
         it += k
         first = first and k == 0
         if out == SOLVED:
-            values(G, B.AX, B.rs, B.r, p, B.xX, B.z)
+            values(G, B.AX, B.rs, r, p, B.xX, B.z)
             status = Status.SOLVED
             break
         if out in (RAY, NO_CANDIDATE):
@@ -504,7 +510,7 @@ def _loop_kernel(B, var, is_w, first, cap_iter, check_every, refactor_tol, pivot
                     break
                 G[:p, :p] = B.Kinv
             else:
-                values(G, B.AX, B.rs, B.r, p, B.xX, B.z)
+                values(G, B.AX, B.rs, r, p, B.xX, B.z)
     else:
         msg = f"{it} pivots without a solution"
     B.Kinv = G[: B.p, : B.p].copy()

@@ -206,7 +206,7 @@ def _quick(lcp, budget, opts, seed, t0):
     than one chunk is made here only with more than :data:`_QUICK_SECONDS` left (a cold run
     of 600 pivots at n = 599 takes about 60 ms)."""
     now = time.perf_counter()
-    if now > opts["deadline"]:
+    if now > opts["deadline"] or lcp.n == 1:  # (n = 1: pivoted in numpy, see _pivoting._run)
         return None
     every = opts["check_every"]
     budget = min(budget, opts["cap_iter"])
@@ -221,7 +221,7 @@ def _quick(lcp, budget, opts, seed, t0):
         normals = _NO_DRAWS
     eq = lcp.pattern
     pu, Ms, _ = scaled_matrix(lcp)
-    out, k, _, xs, rs, Kinv, wt, rt, level = _kernel.cold(
+    out, k, xs, rs, Kinv, wt, rt, level = _kernel.cold(
         Ms, lcp.r, pu.dz, eq.row_comp, eq.n_comp, budget, every, opts["refactor_tol"],
         normals, opts["pivot_tol"], bool(opts["art_rule"]), _TIE, _TIE_ABS,
         _BIG_AMONG_TIES, opts["tol"])
