@@ -291,3 +291,38 @@ def test_the_compiled_clear_pass_decides_as_numpy_on_several_components(monkeypa
         assert lcp.units.n_comp >= 3
         for w in _points(lcp, rng):
             _decides_as_numpy(monkeypatch, lcp, w, (1e-12, 1e-6))
+
+
+_NO_COMPILE = r"""
+import json
+import numpy as np
+import lcpfric
+from lcpfric.backends import _kernel
+from lcpfric.testing import random_friction_problem
+_kernel.compiled()
+names = ("_loop", "cold", "values", "drift")
+count = lambda: [len(getattr(_kernel, n).signatures) for n in names]
+before = count()
+mixed = random_friction_problem(6, 0.3, m=1, seed=2)  # rigid bodies: the general path
+plain = random_friction_problem(30, 0.3, seed=2)  # the one-call path, several chunks
+for prob in (mixed, plain):
+    lcp = prob.lcp()
+    first = lcpfric.solve(lcp)
+    lcpfric.solve(lcp.with_rhs(lcp.r + 0.1 * np.abs(lcp.r).max()), warm_start=first)
+lcpfric.solve(lcpfric.LCP([[2.0]], [-1.0]), engine="numba")  # a 1 x 1 LCP
+print(json.dumps(dict(before=before, after=count())))
+"""
+
+
+def test_a_solve_compiles_nothing_the_warm_up_did_not():
+    # numba compiles a function anew for each new combination of argument types (read-only
+    # or not, C or F order): one a solve met first would compile there, for seconds, on a
+    # machine whose cache does not have it; a fresh interpreter, so earlier tests hide none
+    import json
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", _NO_COMPILE], check=True, capture_output=True,
+                         text=True, timeout=600)
+    counts = json.loads(out.stdout.strip().splitlines()[-1])
+    assert counts["after"] == counts["before"] == [1, 1, 1, 1]
