@@ -291,7 +291,7 @@ def use_compiled(bound) -> None:
     _COMPILED_BOUND[0] = bound
 
 
-def compiled_for(eq, w: np.ndarray, z) -> bool:
+def compiled_for(z) -> bool:
     """Whether :func:`check` tries the compiled :func:`clear_bound` first."""
     return _COMPILED_BOUND[0] is not None and z is None
 
@@ -336,7 +336,7 @@ def check(M: np.ndarray, r: np.ndarray, eq, w: np.ndarray, z, tol: float,
     """``(passes, M w + r)``: :func:`passes` and the ``z`` it computed on the way
     (``level``: :func:`lcpfric.scaling.rhs_level` of ``r``, when the caller has it)."""
     zc = M @ w + r
-    if compiled_for(eq, w, z) and _COMPILED_BOUND[0](
+    if compiled_for(z) and _COMPILED_BOUND[0](
             zc, r, eq.dz, eq.dw, eq.row_comp, eq.col_comp,
             _UNKNOWN[eq.n_comp] if level is None else level, w) <= tol:
         return True, zc

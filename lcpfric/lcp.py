@@ -248,7 +248,7 @@ class LCP:
         level = own.get("level")
         if level is not None and level[0] is units:
             level = level[1]
-        elif certificate.compiled_for(units, w, z):
+        elif certificate.compiled_for(z):
             level = None  # the compiled test computes it on the way (cheaper than here)
         else:
             level = own["level"] = (units, rhs_level(units, self.r))

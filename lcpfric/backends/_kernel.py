@@ -435,8 +435,8 @@ def values(G, AX, rs, r, p, xX, z):
     at most 3 steps) and ``z = r − A_X x_X`` on the rows where ``z`` is basic: the numpy
     engine's :meth:`~lcpfric.backends._pivoting._Basis.recompute_values`, step for step. Each
     residual comes from one product with the basic columns over all rows (``y = A_X x``,
-    read down the columns: it vectorizes, where gathering the rows of ``K`` does not; 4×
-    faster at p = 150), which gives ``z = r − y`` at the end as well."""
+    read down the columns: it vectorizes, where gathering the rows of ``K`` does not; 3.5×
+    faster at p = 147), which gives ``z = r − y`` at the end as well."""
     n = r.shape[0]
     rR = np.empty(p)
     for j in range(p):

@@ -22,10 +22,6 @@ class LazyRng:
         self._seed, self._gen, self._state = seed, None, None
 
     def __getattr__(self, name):
-        return getattr(self.generator(), name)
-
-    def generator(self) -> np.random.Generator:
-        """The generator itself (made now if not yet), e.g. for compiled code to draw from."""
         if self._gen is None:
             seed = self._seed
             if isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0:
@@ -39,7 +35,7 @@ class LazyRng:
                 self._gen, self._state = kept
             else:
                 self._gen = np.random.default_rng(seed)
-        return self._gen
+        return getattr(self._gen, name)
 
     def release(self) -> None:
         """Give the generator back (the solve is over)."""

@@ -189,22 +189,19 @@ def solve(
     return _result(lcp, sc, B, status, it, msg, extras, t0, point)
 
 
-
-
 def _quick(lcp, budget, opts, seed, t0):
     """The cold run that :func:`lcpfric.backends._starts.cold_first` puts first, in one
     compiled call (:func:`lcpfric.backends._kernel.cold`): the same pivots, drift checks,
     point and factor as that run in :func:`_attempts`, without the general path's per-run
     and per-chunk set-up in Python (with the compiled certificate, a solve of a dozen
     unknowns went from about 165 µs to 55, ``studies/bench_tiny.py``). It answers only
-    when the run ends on a point that clears the
-    certificate's margin; otherwise (a ray, the budget spent, a drift that needs a
-    refactorization, a point short of the margin) it returns None and the general path
-    starts over, at the cost of the pivots made here. The drift checks take their vectors
-    from :func:`~lcpfric.backends._rng.seeded_normals`: those the solve's generator, still
-    unused, would draw (an integer ``seed`` only). The call checks no clock: a run of more
-    than one chunk is made here only with more than :data:`_QUICK_SECONDS` left (a cold run
-    of 600 pivots at n = 599 takes about 60 ms)."""
+    when the run ends on a point that clears the certificate's margin; otherwise (a ray,
+    the budget spent, a drift that needs a refactorization, a point short of the margin) it
+    returns None and the general path starts over, at the cost of the pivots made here.
+    The drift checks take their vectors from :func:`~lcpfric.backends._rng.seeded_normals`:
+    those the solve's generator, still unused, would draw (an integer ``seed`` only). The
+    call checks no clock: a run of more than one chunk is made here only with more than
+    :data:`_QUICK_SECONDS` left (a cold run of 600 pivots at n = 599 takes about 60 ms)."""
     now = time.perf_counter()
     if now > opts["deadline"] or lcp.n == 1:  # (n = 1: pivoted in numpy, see _pivoting._run)
         return None
@@ -232,16 +229,7 @@ def _quick(lcp, budget, opts, seed, t0):
             dw, dz = pu.dw * level[eq.col_comp], pu.dz * level[eq.row_comp]
         w = dw * wt
         if lcp.passes(w, None, _MARGIN * opts["tol"]):
-            basis = np.zeros(lcp.n, dtype=bool)
-            basis[xs] = True
-            extras = {"warm_start": False, "reused_factor": False, "restarted_cold": False,
-                      "attempts": [dict(start="cold", mixed=False,
-                                        status=Status.SOLVED.value, pivots=k)]}
-            factor = LemkeFactor(lcp.M, xs, rs, Kinv, _Scaled(Ms, rt, dw, dz), basis,
-                                 lcp.layout)
-            return BackendResult(w=w, status=Status.SOLVED, z=None, iterations=k,
-                                 solve_time=time.perf_counter() - t0, basis=basis,
-                                 extras=extras, message="", factor=factor)
+            return _solved(lcp, w, xs, rs, Kinv, _Scaled(Ms, rt, dw, dz), "cold", k, t0)
     return None
 
 
@@ -275,24 +263,32 @@ def _at_once(lcp, basis, factor, tol, seed, t0, threads):
         if not drift_of(Kinv.__matmul__, AX, rs, normals[:p]) < 1e-8:
             return None
         feas = tol * max(1.0, float(np.max(np.abs(sc.r))))
-        zfree = np.ones(n, dtype=bool)
-        zfree[rs] = False
-        if not (xX.min() >= -feas and z[zfree].min(initial=np.inf) >= -feas):
+        z_basic = np.ones(n, dtype=bool)
+        z_basic[rs] = False
+        if not (xX.min() >= -feas and z[z_basic].min(initial=np.inf) >= -feas):
             return None
         w = np.zeros(n)
         w[xs] = xX
         w = np.maximum(sc.dw * w, 0.0)
         if not lcp.passes(w, None, _MARGIN * tol):
             return None
-    b = np.zeros(n, dtype=bool)
-    b[xs] = True
-    extras = {"warm_start": True, "reused_factor": True, "restarted_cold": False,
-              "attempts": [dict(start="factor", mixed=False, status=Status.SOLVED.value,
-                                pivots=0)]}
-    return BackendResult(w=w, status=Status.SOLVED, z=None, iterations=0,
-                         solve_time=time.perf_counter() - t0, basis=b, extras=extras,
-                         message="", factor=LemkeFactor(lcp.M, xs.copy(), rs.copy(), Kinv, sc,
-                                                        b, lcp.layout))
+    return _solved(lcp, w, xs.copy(), rs.copy(), Kinv, sc, "factor", 0, t0)
+
+
+def _solved(lcp, w, xs, rs, Kinv, sc, start, pivots, t0) -> BackendResult:
+    """The result of a shortcut (:func:`_quick`, :func:`_at_once`) whose one start, ``start``
+    (``"cold"`` or ``"factor"``), ended on ``w``: the extras and factor :func:`_attempts`
+    and :func:`_result` give that start."""
+    basis = np.zeros(lcp.n, dtype=bool)
+    basis[xs] = True
+    warm = start == "factor"
+    extras = {"warm_start": warm, "reused_factor": warm, "restarted_cold": False,
+              "attempts": [dict(start=start, mixed=False, status=Status.SOLVED.value,
+                                pivots=pivots)]}
+    return BackendResult(w=w, status=Status.SOLVED, z=None, iterations=pivots,
+                         solve_time=time.perf_counter() - t0, basis=basis, extras=extras,
+                         message="", factor=LemkeFactor(lcp.M, xs, rs, Kinv, sc, basis,
+                                                        lcp.layout))
 
 
 def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts, restarts=0,
