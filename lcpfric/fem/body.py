@@ -27,7 +27,9 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+import scipy.sparse as sp
 from skfem import Basis, ElementQuad1, ElementVector, FacetBasis, Mesh, asm
+from skfem.assembly import Dofs
 
 from ..errors import InputError, ModelError
 from .elasticity import Law, law_of
@@ -83,6 +85,12 @@ class RigidForce:
     value: float
 
 
+def _q1(element) -> bool:
+    """Whether ``element`` is the default vector Q1 (whose rectangles come in closed form)."""
+    return (type(element) is ElementVector and type(element.elem) is ElementQuad1
+            and element.dim == 2)
+
+
 def _describe(modes: tuple[str, ...], coef: np.ndarray) -> str:
     names = {"x": "translation along x", "y": "translation along y", "rz": "rotation in-plane",
              "z": "translation along the axis z"}
@@ -134,15 +142,21 @@ class Body:
     @cached_property
     def basis(self) -> Basis:
         """The element basis, with the law's quadrature (:attr:`Law.intorder`)."""
-        return Basis(self.mesh, self.element, intorder=self.law.intorder)
+        return Basis(self.mesh, self.element, intorder=self.law.intorder, dofs=self.dof_map)
+
+    @cached_property
+    def dof_map(self) -> Dofs:
+        """The global numbering of the element's dofs (``skfem.Dofs``, the one :attr:`basis`
+        uses; made without a quadrature)."""
+        return Dofs(self.mesh, self.element)
 
     @property
     def ndof(self) -> int:
-        return self.basis.N
+        return self.dof_map.N
 
     def node_dofs(self, nodes) -> np.ndarray:
         """``(len(nodes), 2)`` dof indices of the two components at ``nodes``, in order."""
-        d = self.basis.get_dofs(nodes=np.asarray(nodes, int)).nodal
+        d = self.dof_map.get_vertex_dofs(np.asarray(nodes, int)).nodal
         return np.column_stack([d["u^1"], d["u^2"]])
 
     @cached_property
@@ -152,8 +166,28 @@ class Body:
 
     @cached_property
     def K(self):
-        """The stiffness matrix of eq. (12) (sparse CSR, no supports applied)."""
-        return asm(self.law.stiffness(), self.basis).tocsr()
+        """The stiffness matrix of eq. (12) (sparse CSR, no supports applied).
+
+        With the default element, the elements that are axis-aligned rectangles (every
+        element of a tensor-grid mesh) come in closed form (:meth:`Law.rectangles
+        <lcpfric.fem.elasticity.Law.rectangles>`) and scikit-fem assembles the others: at
+        refine 10 of Example 1 (18 260 quadrilaterals) 0.02 s of CPU instead of 0.17 with
+        the generic assembly of every element, the same matrix to round-off."""
+        t = self.mesh.t
+        which, Ke = ((np.zeros(0, int), None) if not _q1(self.element)
+                     else self.law.rectangles(self.mesh.p, t))
+        if which.size == 0:
+            return asm(self.law.stiffness(), self.basis).tocsr()
+        dofs = self.dof_map.element_dofs[:, which]  # (8, E'): the element's local order
+        rows = np.broadcast_to(dofs.T[:, :, None], Ke.shape).ravel()
+        cols = np.broadcast_to(dofs.T[:, None, :], Ke.shape).ravel()
+        K = sp.coo_matrix((Ke.ravel(), (rows, cols)), shape=(self.ndof,) * 2).tocsr()
+        if which.size < t.shape[1]:
+            rest = np.setdiff1d(np.arange(t.shape[1]), which)
+            K = K + asm(self.law.stiffness(), Basis(self.mesh, self.element,
+                                                     intorder=self.law.intorder,
+                                                     elements=rest)).tocsr()
+        return K
 
     def boundary_facets(self, name: str) -> np.ndarray:
         b = self.mesh.boundaries or {}
@@ -166,8 +200,14 @@ class Body:
         return np.unique(self.mesh.facets[:, self.boundary_facets(name)])
 
     def facet_basis(self, name: str) -> FacetBasis:
-        """The body's basis on the facets of boundary ``name`` (outward normals ``w.n``)."""
-        return FacetBasis(self.mesh, self.element, facets=self.boundary_facets(name))
+        """The body's basis on the facets of boundary ``name`` (outward normals ``w.n``),
+        made once per boundary (on the body's :attr:`dof_map`, without the dof locations:
+        each was about 7 ms of Example 1's build at refine 10)."""
+        made = self.__dict__.setdefault("_facet_bases", {})
+        if name not in made:
+            made[name] = FacetBasis(self.mesh, self.element, facets=self.boundary_facets(name),
+                                    dofs=self.dof_map, disable_doflocs=True)
+        return made[name]
 
     def boundary_integral(self, form, name: str) -> np.ndarray:
         """``(nnodes, 2)``: the linear ``form`` assembled on boundary ``name``, per node."""

@@ -66,6 +66,12 @@ class Law:
         """The bilinear form ``∫ σ(u) : ε(v) dV`` of eq. (12)."""
         raise NotImplementedError
 
+    def rectangles(self, p: np.ndarray, t: np.ndarray):
+        """``(which, Ke)``: the elements of ``t`` whose Q1 matrices of :meth:`stiffness` this
+        law gives in closed form, and those matrices (:meth:`PlaneStrain.rectangles`); none
+        here (scikit-fem assembles every element)."""
+        return np.zeros(0, int), np.zeros((0, 8, 8))
+
     def stress(self, u, x) -> dict[str, np.ndarray]:
         """The stress components (:attr:`components`) of the field ``u`` at the points
         ``x``."""
@@ -134,6 +140,61 @@ class PlaneStrain(Law):
 
     def stiffness(self) -> BilinearForm:
         return linear_elasticity(*self.lame)
+
+    def rectangles(self, p: np.ndarray, t: np.ndarray):
+        """The Q1 element matrices of :meth:`stiffness` on the quadrilaterals ``t`` (4 × E
+        vertex indices into the points ``p``) that are axis-aligned rectangles, in closed
+        form: ``(which, Ke)``, the indices of those elements and their ``(len(which), 8,
+        8)`` matrices, local dofs ``(u_x, u_y)`` of vertex 0, then of vertex 1, … (the
+        order of ``ElementVector(ElementQuad1())``).
+
+        On a rectangle of sides ``a × b`` the shape function of the vertex at signs
+        ``(s, t)`` from the centre is ``(1 + s ξ)(1 + t η)/4``, so ``∂N/∂x = s (1 + t η) /
+        (2a)`` and ``∂N/∂y = t (1 + s ξ) / (2b)``, and ``dA = ab/4 dξ dη``; the 2 × 2 Gauss
+        rule the basis uses integrates these products exactly, so the matrices equal
+        scikit-fem's to round-off (``tests/test_fem_rectangles.py``), at a fraction of the
+        cost of its generic assembly. A vertex set is a rectangle when its ``x`` take two
+        values, its ``y`` two, and it has one vertex at each pairing (bit for bit: as
+        ``MeshQuad.init_tensor`` makes them)."""
+        x, y = p[0][t], p[1][t]  # (4, E)
+        x0, x1, y0, y1 = x.min(0), x.max(0), y.min(0), y.max(0)
+        sx, sy = x == x1, y == y1
+        corner = (1 << (2 * sx + sy)).sum(axis=0)  # 15: one vertex at each corner
+        rect = ((corner == 15) & ((x == x0) | sx).all(0) & ((y == y0) | sy).all(0)
+                & (x1 > x0) & (y1 > y0))
+        which = np.flatnonzero(rect)
+        ratio = ((y1 - y0) / (x1 - x0))[which, None, None]  # b / a
+        # the vertex order (which corner each vertex is): a few orders, often one per mesh
+        order = ((2 * sx + sy)[:, which] << (2 * np.arange(4))[:, None]).sum(axis=0)
+        codes = np.unique(order)
+        Ke = np.empty((which.size, 8, 8))
+        for code in codes:
+            at = slice(None) if codes.size == 1 else np.flatnonzero(order == code)
+            X, Y, Z = self._q1_parts((code >> (2 * np.arange(4))) & 3)
+            part = np.multiply(ratio[at], X)
+            part += Y / ratio[at]
+            part += Z
+            Ke[at] = part
+        return which, Ke
+
+    def _q1_parts(self, corner: np.ndarray):
+        """``(X, Y, Z)``, 8 × 8 each, with the element matrix of a rectangle of sides ``a ×
+        b`` equal to ``(b/a) X + (a/b) Y + Z``, for the vertex order ``corner`` (``2·[x at
+        the larger x] + [y at the larger y]`` per vertex)."""
+        s = np.where(corner >= 2, 1.0, -1.0)
+        u = np.where(corner & 1, 1.0, -1.0)
+        g = np.array([-1.0, 1.0]) / np.sqrt(3.0)
+        xi, eta = np.repeat(g, 2)[:, None], np.tile(g, 2)[:, None]  # (gauss, 1)
+        hx = s * (1.0 + u * eta) / 2.0  # a ∂N/∂x at each gauss point and vertex
+        hy = u * (1.0 + s * xi) / 2.0  # b ∂N/∂y
+        xx, yy, xy = hx.T @ hx / 4.0, hy.T @ hy / 4.0, hx.T @ hy / 4.0  # dA = ab/4 dξ dη
+        lam, mu = self.lame
+        X, Y, Z = (np.zeros((4, 2, 4, 2)) for _ in range(3))
+        X[:, 0, :, 0], X[:, 1, :, 1] = (lam + 2 * mu) * xx, mu * xx
+        Y[:, 0, :, 0], Y[:, 1, :, 1] = mu * yy, (lam + 2 * mu) * yy
+        Z[:, 0, :, 1] = lam * xy + mu * xy.T
+        Z[:, 1, :, 0] = Z[:, 0, :, 1].T
+        return X.reshape(8, 8), Y.reshape(8, 8), Z.reshape(8, 8)
 
     def stress(self, u, x) -> dict[str, np.ndarray]:
         lam, mu = self.lame
