@@ -170,7 +170,8 @@ class LCP:
         if given is not None:
             return given
         if self.layout is not None and self.layout.physical:
-            return self.layout.units()
+            units = self._shared["units"] = self.layout.units()  # (the LCPs of with_rhs
+            return units  # share M and layout)
         return self.equilibration
 
     @property

@@ -326,3 +326,32 @@ def test_a_solve_compiles_nothing_the_warm_up_did_not():
                          text=True, timeout=600)
     counts = json.loads(out.stdout.strip().splitlines()[-1])
     assert counts["after"] == counts["before"] == [1, 1, 1, 1]
+
+
+def test_records_made_without_init_have_every_field():
+    """``solution.made`` sets a frozen record's fields without its ``__init__``: the records
+    of the shortcuts and of the general path (a solution, its backend result, its factor)
+    hold every field of their class, and ``dataclasses.replace`` rebuilds them equal."""
+    import dataclasses
+
+    from lcpfric.backends._factor import LemkeFactor
+    from lcpfric.solution import BackendResult, Solution
+
+    lcp = random_friction_problem(4, 0.3, seed=1).lcp()
+    cold = solve(lcp)
+    assert cold.extras["attempts"][0]["start"] == "cold"  # the one-call path
+    warm = solve(lcp.with_rhs(lcp.r), warm_start=cold)
+    assert warm.extras["reused_factor"] and warm.iterations == 0  # the warm shortcut
+    general = solve(lcp, crash_start=False)  # no shortcut
+    for sol, how in ((cold, {}), (warm, dict(warm_start=cold)), (general, dict(crash_start=False))):
+        result = lemke.solve(lcp, **how)
+        for rec, cls in ((sol, Solution), (result, BackendResult),
+                         (sol.factor, LemkeFactor), (result.factor, LemkeFactor)):
+            names = {f.name for f in dataclasses.fields(cls)}
+            assert type(rec) is cls and names <= set(vars(rec)), (cls, names - set(vars(rec)))
+            again = dataclasses.replace(rec)
+            for f in names:
+                a, b = getattr(rec, f), getattr(again, f)
+                assert a is b or (isinstance(a, np.ndarray) and np.array_equal(a, b)), f
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            sol.found = False

@@ -101,7 +101,7 @@ import scipy.linalg as sla
 from ..errors import InputError
 from ..lcp import LCP
 from ..optional import check
-from ..solution import BackendResult, Status
+from ..solution import BackendResult, Status, made
 from ..threads import blas_limit
 from . import _kernel
 from ._factor import LemkeFactor, warm_basis
@@ -122,6 +122,7 @@ _MARGIN = 0.01
 # a cold run longer than one chunk is made in one compiled call (:func:`_quick`) only with
 # more time than this left (the call checks no clock)
 _QUICK_SECONDS = 1.0
+_SOLVED = Status.SOLVED.value
 _NO_DRAWS = np.zeros(0)  # the vectors of a run too short to check its drift (read-only, as
 _NO_DRAWS.setflags(write=False)  # the kept normals are: one compiled variant for both)
 
@@ -162,24 +163,24 @@ def solve(
         done = _at_once(lcp, basis, factor, tol, seed, t0, blas_threads)
         if done is not None:
             return done
+    parts = independent_parts(lcp) if basis is None and d is None and scale else None
+    budget = cold_first(lcp, engine, crash_start, basis, d)
+    if budget is not None and scale and parts is None:
+        done = _quick(lcp, min(budget, cap_iter), check_every, refactor_tol, pivot_tol,
+                      artificial_leaves_on_tie, tol, t0 + time_limit, seed, t0)
+        if done is not None:
+            return done
     rng = LazyRng(seed)
     opts = dict(cap_iter=cap_iter, check_every=check_every, refactor_tol=refactor_tol,
                 pivot_tol=pivot_tol, rng=rng, tol=tol, art_rule=artificial_leaves_on_tie,
                 deadline=t0 + time_limit, engine=engine)
     opts["threads"] = blas_threads if n >= _THREADS_FROM_N else None
-    if basis is None and d is None and scale:
-        parts = independent_parts(lcp)
-        if parts is not None:
-            return by_parts(lcp, parts, t0, opts, dict(
-                check_every=check_every, refactor_tol=refactor_tol, pivot_tol=pivot_tol,
-                seed=seed, artificial_leaves_on_tie=artificial_leaves_on_tie,
-                blas_threads=blas_threads, mixed=mixed, crash_start=crash_start,
-                ray_restarts=ray_restarts, engine=engine), solve)
-    budget = cold_first(lcp, engine, crash_start, basis, d)
-    if budget is not None and scale:
-        done = _quick(lcp, budget, opts, seed, t0)
-        if done is not None:
-            return done
+    if parts is not None:
+        return by_parts(lcp, parts, t0, opts, dict(
+            check_every=check_every, refactor_tol=refactor_tol, pivot_tol=pivot_tol,
+            seed=seed, artificial_leaves_on_tie=artificial_leaves_on_tie,
+            blas_threads=blas_threads, mixed=mixed, crash_start=crash_start,
+            ray_restarts=ray_restarts, engine=engine), solve)
     try:
         sc, B, status, it, msg, extras, point = _attempts(
             lcp, basis, factor, d, scale, mixed, crash_start, opts, int(ray_restarts),
@@ -189,7 +190,7 @@ def solve(
     return _result(lcp, sc, B, status, it, msg, extras, t0, point)
 
 
-def _quick(lcp, budget, opts, seed, t0):
+def _quick(lcp, budget, every, refactor_tol, pivot_tol, art_rule, tol, deadline, seed, t0):
     """The cold run that :func:`lcpfric.backends._starts.cold_first` puts first, in one
     compiled call (:func:`lcpfric.backends._kernel.cold`): the same pivots, drift checks,
     point and factor as that run in :func:`_attempts`, without the general path's per-run
@@ -203,12 +204,10 @@ def _quick(lcp, budget, opts, seed, t0):
     call checks no clock: a run of more than one chunk is made here only with more than
     :data:`_QUICK_SECONDS` left (a cold run of 600 pivots at n = 599 takes about 60 ms)."""
     now = time.perf_counter()
-    if now > opts["deadline"] or lcp.n == 1:  # (n = 1: pivoted in numpy, see _pivoting._run)
+    if now > deadline or lcp.n == 1:  # (n = 1: pivoted in numpy, see _pivoting._run)
         return None
-    every = opts["check_every"]
-    budget = min(budget, opts["cap_iter"])
     draws = budget >= every  # a drift check falls within the budget
-    if draws and opts["deadline"] - now < _QUICK_SECONDS:
+    if draws and deadline - now < _QUICK_SECONDS:
         return None
     if draws:  # the vectors of the drift checks: at most n each, one per check
         normals = seeded_normals(seed, lcp.n * (budget // every))
@@ -219,16 +218,15 @@ def _quick(lcp, budget, opts, seed, t0):
     eq = lcp.pattern
     pu, Ms, _ = scaled_matrix(lcp)
     out, k, xs, rs, Kinv, wt, rt, level = _kernel.cold(
-        Ms, lcp.r, pu.dz, eq.row_comp, eq.n_comp, budget, every, opts["refactor_tol"],
-        normals, opts["pivot_tol"], bool(opts["art_rule"]), _TIE, _TIE_ABS,
-        _BIG_AMONG_TIES, opts["tol"])
+        Ms, lcp.r, pu.dz, eq.row_comp, eq.n_comp, budget, every, refactor_tol, normals,
+        pivot_tol, bool(art_rule), _TIE, _TIE_ABS, _BIG_AMONG_TIES, tol)
     if out == SOLVED:
         if eq.n_comp == 1:
             dw, dz = pu.dw * level[0], pu.dz * level[0]
         else:
             dw, dz = pu.dw * level[eq.col_comp], pu.dz * level[eq.row_comp]
         w = dw * wt
-        if lcp.passes(w, None, _MARGIN * opts["tol"]):
+        if lcp.passes(w, None, _MARGIN * tol):
             return _solved(lcp, w, xs, rs, Kinv, _Scaled(Ms, rt, dw, dz), "cold", k, t0)
     return None
 
@@ -283,12 +281,14 @@ def _solved(lcp, w, xs, rs, Kinv, sc, start, pivots, t0) -> BackendResult:
     basis[xs] = True
     warm = start == "factor"
     extras = {"warm_start": warm, "reused_factor": warm, "restarted_cold": False,
-              "attempts": [dict(start=start, mixed=False, status=Status.SOLVED.value,
-                                pivots=pivots)]}
-    return BackendResult(w=w, status=Status.SOLVED, z=None, iterations=pivots,
-                         solve_time=time.perf_counter() - t0, basis=basis, extras=extras,
-                         message="", factor=LemkeFactor(lcp.M, xs, rs, Kinv, sc, basis,
-                                                        lcp.layout))
+              "attempts": [{"start": start, "mixed": False, "status": _SOLVED,
+                            "pivots": pivots}]}
+    factor = made(LemkeFactor, {"M": lcp.M, "xs": xs, "rs": rs, "inverse": Kinv, "scaled": sc,
+                                "basis": basis, "layout": lcp.layout, "lu": None})
+    return made(BackendResult, {"w": w, "status": Status.SOLVED, "z": None,
+                                "iterations": pivots, "solve_time": time.perf_counter() - t0,
+                                "basis": basis, "extras": extras, "message": "",
+                                "factor": factor})
 
 
 def _attempts(lcp, basis, factor, d, scale, mixed, use_crash, opts, restarts=0,
