@@ -44,6 +44,22 @@ it removes three or four infeasibilities. Measured on the punch at n = 1200 (cra
 4 … 12 iterations, whole solve, ratio to one LU of ``M``): 5.5, 4.1, 3.8, 3.9, 4.2, 2.9,
 2.5, 2.5, 2.7 (42 pivots after 5 iterations, 17 after 10): stopping early never paid, so
 the stall rule above stays.
+
+Two more rules were measured with the compiled loop and not taken (default solve ÷ one LU,
+medians of three rounds in one process each):
+
+* A first guess of the closed nodes from the frictionless problem (``S_T = 0``: a primal-dual
+  active set iteration on the normal block, stopped once fewer than 2 % of the nodes change)
+  instead of the rigid gap. On the punch of ``studies/bench_lemke.py`` (rigid gap guessed
+  wrong over the edge of contact) it pays: n = 2400 from 1.76–2.09 to 0.90, n = 1200 from
+  2.1–2.4 to 1.15–1.33, the crash then landing with no pivot. On
+  ``lcpfric.testing.random_friction_problem`` (k = 250, 500, 800, three seeds each) it
+  loses on most: k = 800 seed 1 from 0.81 to 1.56, k = 500 seed 2 from 1.97 to 2.69 (the
+  crash then fails and the solve goes cold). Its first iteration is better there too (k =
+  250 seed 0: 181 infeasible values against 306), so no early sign tells the kinds apart.
+* Near the answer (best count ≤ ``enough``), counting an iteration that removes fewer than
+  3, 4 or 6 infeasible values as a stall: within the noise of those runs (±0.3 of one LU)
+  on the same problems.
 """
 
 from __future__ import annotations
