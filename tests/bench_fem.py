@@ -4,14 +4,14 @@ Run on request: ``pytest tests/bench_fem.py --benchmark-enable``. The goal is un
 the condensation (eq. (16)–(18)); assembly of the stiffness is timed separately.
 
 Measured on 2 cores with OpenBLAS limited to one thread (``OPENBLAS_NUM_THREADS=1`` before
-that command): median 0.98 s (0.88–0.98 s) for the condensation, of which the sparse LU of
-the reordered stiffness (6.9 M factor entries) takes 0.54 s, the minimum-degree ordering
-0.09 s and the dense 800 × 800 inverse 0.09 s (``cProfile`` of one ``condense``); assembly
-0.38 s (0.38–0.64 s). A multi-threaded BLAS on a busy machine can be much slower (thread
-oversubscription), so pin the threads when measuring.
+that command), medians of 3 rounds: 0.25 s for the condensation (CHOLMOD, the ``fast``
+extra); 0.046 s for the assembly (0.032–0.049), the rectangles' closed form of ``Body.K``,
+against 0.17 s (0.15–0.20) for scikit-fem's generic assembly of the same stiffness
+(``test_assembly_generic``). A multi-threaded BLAS on a busy machine can be much slower
+(thread oversubscription), so pin the threads when measuring.
 
 The plane-strain stiffness is skfem's ``linear_elasticity`` on 2 × 2 Gauss points
-(``PlaneStrain.intorder``).
+(``PlaneStrain.intorder``), in closed form on rectangles (``PlaneStrain.rectangles``).
 """
 
 import numpy as np
@@ -30,6 +30,19 @@ def body():
 
 def test_assembly(benchmark, body):
     K = benchmark.pedantic(lambda: Body("b", body.mesh, 1.0, 0.3).K, rounds=3, iterations=1)
+    assert K.shape == (40_000, 40_000)
+
+
+def test_assembly_generic(benchmark, body):
+    """The same stiffness as scikit-fem assembles any element (its basis and quadrature):
+    the yardstick of the closed form of rectangles that ``Body.K`` uses."""
+    from skfem import Basis, asm
+
+    def generic():
+        b = Body("b", body.mesh, 1.0, 0.3)
+        return asm(b.law.stiffness(), Basis(b.mesh, b.element, intorder=b.law.intorder))
+
+    K = benchmark.pedantic(generic, rounds=3, iterations=1)
     assert K.shape == (40_000, 40_000)
 
 

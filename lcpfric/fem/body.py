@@ -170,9 +170,9 @@ class Body:
 
         With the default element, the elements that are axis-aligned rectangles (every
         element of a tensor-grid mesh) come in closed form (:meth:`Law.rectangles
-        <lcpfric.fem.elasticity.Law.rectangles>`) and scikit-fem assembles the others: at
-        refine 10 of Example 1 (18 260 quadrilaterals) 0.02 s of CPU instead of 0.17 with
-        the generic assembly of every element, the same matrix to round-off."""
+        <lcpfric.fem.elasticity.Law.rectangles>`) and scikit-fem assembles the others: the
+        same matrix to round-off, in about a quarter of the time (19 551 rectangles, 40 000
+        dofs: 0.046 s against 0.17 for scikit-fem's generic assembly, ``tests/bench_fem.py``)."""
         t = self.mesh.t
         which, Ke = ((np.zeros(0, int), None) if not _q1(self.element)
                      else self.law.rectangles(self.mesh.p, t))
