@@ -134,6 +134,14 @@ class _Deferred:
     def __repr__(self) -> str:
         return repr(self._get())
 
+    def __reduce__(self):
+        # a pickled (or copied) solution carries its residuals computed, not the closure
+        return _same, (self._get(),)
+
+
+def _same(value):
+    return value
+
 
 def certify(lcp: LCP, result: BackendResult, *, tol: float, backend: str = "") -> Solution:
     """Decide ``found`` from the residuals ``result`` achieves on ``lcp``."""

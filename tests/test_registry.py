@@ -162,3 +162,26 @@ def test_not_found_is_one_message_for_solve_and_the_command_line():
     assert str(by_option.value).replace("--backend", "backend", 1) == str(by_solve.value)
     assert "pip install 'lcpfric[qp]'" in str(by_solve.value)
     require_backend("lemke")  # installed: no error
+
+
+def test_a_solution_pickles_with_its_residuals_and_factor():
+    """A solution crosses a process boundary (pickle, as multiprocessing sends it): its
+    residuals are computed on the way (not a closure over the LCP), and the factor it
+    carries still warm-starts a solve of the same M."""
+    import copy
+    import pickle
+
+    lcp = lcpfric.testing.random_friction_problem(6, 0.3, seed=2).lcp()
+    sol = solve(lcp)
+    for back in (pickle.loads(pickle.dumps(sol)), copy.deepcopy(sol)):
+        assert back.found and back.status is Status.SOLVED
+        np.testing.assert_array_equal(back.w, sol.w)
+        assert back.residuals.natural == sol.residuals.natural
+        again = solve(lcp.with_rhs(lcp.r), warm_start=back)
+        assert again.found and again.extras["reused_factor"] and again.iterations == 0
+        # the answer, checked here against the LCP's definition: w, z ≥ 0 and w·z = 0, at
+        # round-off of the data's scale (the warm start recomputes the same basic values)
+        z = lcp.M @ again.w + lcp.r
+        scale = np.abs(lcp.M).max() * np.abs(again.w).max() + np.abs(lcp.r).max()
+        assert again.w.min() >= 0 and z.min() >= -1e-12 * scale
+        assert np.abs(again.w * z).max() <= 1e-12 * scale * max(np.abs(again.w).max(), 1.0)
