@@ -195,7 +195,8 @@ def _quick(lcp, budget, every, refactor_tol, pivot_tol, art_rule, tol, deadline,
     compiled call (:func:`lcpfric.backends._kernel.cold`): the same pivots, drift checks,
     point and factor as that run in :func:`_attempts`, without the general path's per-run
     and per-chunk set-up in Python (with the compiled certificate, a solve of a dozen
-    unknowns went from about 165 µs to 55, ``studies/bench_tiny.py``). It answers only
+    unknowns went from about 165 µs to 55, and to 45–50 with the records of its result made
+    without their frozen ``__init__``, ``studies/bench_tiny.py``). It answers only
     when the run ends on a point that clears the certificate's margin; otherwise (a ray,
     the budget spent, a drift that needs a refactorization, a point short of the margin) it
     returns None and the general path starts over, at the cost of the pivots made here.
