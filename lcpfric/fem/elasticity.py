@@ -149,8 +149,8 @@ class PlaneStrain(Law):
         order of ``ElementVector(ElementQuad1())``).
 
         On a rectangle of sides ``a × b`` the shape function of the vertex at signs
-        ``(s, t)`` from the centre is ``(1 + s ξ)(1 + t η)/4``, so ``∂N/∂x = s (1 + t η) /
-        (2a)`` and ``∂N/∂y = t (1 + s ξ) / (2b)``, and ``dA = ab/4 dξ dη``; the 2 × 2 Gauss
+        ``(s, u)`` from the centre is ``(1 + s ξ)(1 + u η)/4``, so ``∂N/∂x = s (1 + u η) /
+        (2a)`` and ``∂N/∂y = u (1 + s ξ) / (2b)``, and ``dA = ab/4 dξ dη``; the 2 × 2 Gauss
         rule the basis uses integrates these products exactly, so the matrices equal
         scikit-fem's to round-off (``tests/test_fem_rectangles.py``), at a fraction of the
         cost of its generic assembly. A vertex set is a rectangle when its ``x`` take two
