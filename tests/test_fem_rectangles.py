@@ -3,9 +3,9 @@ against scikit-fem's generic assembly and against elasticity itself.
 
 Tolerances: both ways integrate the Q1 stiffness of a rectangle exactly (the 2 × 2 Gauss
 rule is exact there), so they differ only by the order of the floating-point sums (a few
-dozen terms per entry): 1e-13 of the matrix's largest entry is far above that round-off
-(about 1e-15 measured) and far below any modelling difference (a wrong sign or factor moves
-entries by O(1) of their size)."""
+dozen terms per entry): 1e-13 of the matrix's largest entry is above that round-off (6e-15
+and 9e-15 measured on Example 1's two meshes at refine 10) and far below any modelling
+difference (a wrong sign or factor moves entries by O(1) of their size)."""
 
 from __future__ import annotations
 
