@@ -186,7 +186,7 @@ class Body:
             rest = np.setdiff1d(np.arange(t.shape[1]), which)
             K = K + asm(self.law.stiffness(), Basis(self.mesh, self.element,
                                                      intorder=self.law.intorder,
-                                                     elements=rest)).tocsr()
+                                                     elements=rest, dofs=self.dof_map)).tocsr()
         return K
 
     def boundary_facets(self, name: str) -> np.ndarray:
